@@ -1,0 +1,42 @@
+# One virtualenv under the repo holds every package (editable) and the dev tools.
+# Every target depends on `install`, so a fresh clone needs nothing but `make <target>`.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PACKAGES := $(patsubst %/pyproject.toml,%,$(wildcard packages/*/pyproject.toml))
+STAMP := $(VENV)/.installed
+# Rendering is headless unless a display is present.
+export MUJOCO_GL ?= egl
+
+.PHONY: install test test-slow bench lint format demo clean
+
+install: $(STAMP)
+
+$(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# The CPU build of torch first, pinned, so that no dependency pulls a CUDA build.
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -r requirements-dev.txt $(addprefix -e ,$(PACKAGES))
+	touch $@
+
+test: install
+	$(PY) -m pytest
+
+test-slow: install
+	$(PY) -m pytest -m slow
+
+bench: install
+	$(PY) benchmarks/run_all.py
+
+lint: install
+	$(PY) -m ruff check packages tests benchmarks examples
+	$(PY) -m ruff format --check packages tests benchmarks examples
+
+format: install
+	$(PY) -m ruff format packages tests benchmarks examples
+	$(PY) -m ruff check --fix packages tests benchmarks examples
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache
