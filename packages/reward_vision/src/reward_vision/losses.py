@@ -1,0 +1,109 @@
+"""The classifier's loss (section "Visual Features and Rewards"), one pure function per term.
+
+    L = L_ce(g(f(x)), delta+)                       soft_target_cross_entropy  (targets .999/.001)
+      + lambda_r     L2(weights)                    weight_l2                  (lambda_r = 1e-3)
+      + lambda_mu    |E_b f(x)|^2                   feature_mean_loss          (lambda_mu = 1e-2)
+      + lambda_Sigma |E_b f(x) f(x)^T - I|^2        feature_covariance_loss    (lambda_Sigma = 1)
+      + lambda_sigma |f(x) - f(nu(x))|^2            noise_invariance_loss      (lambda_sigma = 1)
+
+``total_loss`` adds them with the weights of ``LossWeights``. Conventions where the paper is terse:
+- the cross-entropy is the binary one on the single logit, averaged over the batch;
+- L2 is the sum of squares of every weight matrix / kernel (biases excluded);
+- |.|^2 is the squared Euclidean / Frobenius norm; E_b f f^T is the batch second moment, exactly as
+  printed (with a zero mean it is the covariance);
+- the noise term is the per-image squared distance averaged over the batch, gradients through both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+SOFT_POSITIVE = 0.999
+SOFT_NEGATIVE = 0.001
+
+
+@dataclass(frozen=True)
+class LossWeights:
+    """The paper's lambdas and soft targets."""
+
+    soft_positive: float = SOFT_POSITIVE
+    """delta+ for the correct class is this; the other class gets 1 - this (0.001)."""
+    l2: float = 1e-3
+    mean: float = 1e-2
+    covariance: float = 1.0
+    noise: float = 1.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def soft_targets(labels: torch.Tensor, soft_positive: float = SOFT_POSITIVE) -> torch.Tensor:
+    """Boolean/0-1 labels -> soft targets (0.999 inserted, 0.001 not)."""
+    lab = labels.to(torch.float32)
+    return lab * soft_positive + (1.0 - lab) * (1.0 - soft_positive)
+
+
+def soft_target_cross_entropy(
+    logits: torch.Tensor, labels: torch.Tensor, soft_positive: float = SOFT_POSITIVE
+) -> torch.Tensor:
+    """Mean binary cross-entropy of sigmoid(logits) against the soft targets.
+
+    Its minimum for one image is at logit = +-log(soft_positive / (1 - soft_positive)) = +-6.91.
+    """
+    return F.binary_cross_entropy_with_logits(
+        logits, soft_targets(labels, soft_positive).to(logits.dtype)
+    )
+
+
+def weight_l2(module: nn.Module) -> torch.Tensor:
+    """Sum of squares of all weight tensors (conv kernels and linear matrices; no biases)."""
+    terms = [p.pow(2).sum() for n, p in module.named_parameters() if n.endswith("weight")]
+    return torch.stack(terms).sum()
+
+
+def feature_mean_loss(features: torch.Tensor) -> torch.Tensor:
+    """|E_b f|^2: squared norm of the batch mean of the features (B, k)."""
+    return features.mean(0).pow(2).sum()
+
+
+def feature_covariance_loss(features: torch.Tensor) -> torch.Tensor:
+    """|E_b f f^T - I|^2: squared Frobenius distance of the batch second moment to identity."""
+    b, k = features.shape
+    second = features.T @ features / b
+    return (second - torch.eye(k, dtype=features.dtype, device=features.device)).pow(2).sum()
+
+
+def noise_invariance_loss(features: torch.Tensor, noisy_features: torch.Tensor) -> torch.Tensor:
+    """E_b |f(x) - f(nu(x))|^2: mean over the batch of the per-image squared distance."""
+    return (features - noisy_features).pow(2).sum(-1).mean()
+
+
+def total_loss(
+    model: nn.Module,
+    logits: torch.Tensor,
+    labels: torch.Tensor,
+    features: torch.Tensor,
+    noisy_features: torch.Tensor,
+    weights: LossWeights | None = None,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """The weighted sum of the five terms, and each (unweighted) term for logging."""
+    w = weights or LossWeights()
+    terms = {
+        "ce": soft_target_cross_entropy(logits, labels, w.soft_positive),
+        "l2": weight_l2(model),
+        "mean": feature_mean_loss(features),
+        "covariance": feature_covariance_loss(features),
+        "noise": noise_invariance_loss(features, noisy_features),
+    }
+    total = (
+        terms["ce"]
+        + w.l2 * terms["l2"]
+        + w.mean * terms["mean"]
+        + w.covariance * terms["covariance"]
+        + w.noise * terms["noise"]
+    )
+    return total, {k: float(v.detach()) for k, v in terms.items()}
