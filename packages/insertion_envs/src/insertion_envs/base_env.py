@@ -228,7 +228,13 @@ class InsertionEnv(gym.Env, EzPickle):
 
     @property
     def arm_dofs(self) -> np.ndarray:
+        """Indices of the seven arm joints in ``qvel`` (and Jacobian columns)."""
         return self._dof_adr
+
+    @property
+    def tip_site(self) -> int:
+        """MuJoCo id of the plug-tip site."""
+        return self._tip_site
 
     @property
     def arm_qpos_adr(self) -> np.ndarray:

@@ -48,7 +48,7 @@ class CartesianController:
     def twist_to_action(self, twist: np.ndarray) -> np.ndarray:
         """Joint velocities realising a tip twist (linear m/s, angular rad/s), within bounds."""
         env = self.env
-        jac = site_jacobian(env.model, env.data, env._tip_site, env.arm_dofs)
+        jac = site_jacobian(env.model, env.data, env.tip_site, env.arm_dofs)
         qdot = damped_least_squares(jac, twist, self.damping)
         peak = np.abs(qdot).max()
         if peak > MAX_JOINT_VELOCITY:
