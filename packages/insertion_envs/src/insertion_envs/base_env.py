@@ -16,6 +16,7 @@ from gymnasium.utils import EzPickle
 
 from insertion_envs.admittance import DEFAULT_COMPLIANCE, RATE_HZ, admittance_velocity
 from insertion_envs.kinematics import solve_ik
+from insertion_envs.rendering import CameraRenderer
 from insertion_envs.robot import ARM_JOINTS, END_EFFECTOR_SITE
 from insertion_envs.scene import SOCKET_OPENING, PanTilt, SceneConfig, build_model
 
@@ -103,9 +104,7 @@ class InsertionEnv(gym.Env, EzPickle):
         self.observation_space = spaces.Dict(obs_spaces)
 
         self.socket_pose = {"pan": 0.0, "tilt": 0.0}
-        self._camera_renderer: mujoco.Renderer | None = None
-        self._camera_option = mujoco.MjvOption()
-        self._camera_option.geomgroup[:] = [0, 0, 1, 0, 0, 0]
+        self._camera_renderer: CameraRenderer | None = None
         self._viewer = None
         self._render_size = (render_width, render_height)
         self._needs_reset = True
@@ -159,10 +158,10 @@ class InsertionEnv(gym.Env, EzPickle):
         self._max_force = 0.0
         unstable = False
         for _ in range(self._ticks_per_step):
-            torque = self._joint_torque()
+            torque = self.joint_torque()
             d.ctrl[:] = admittance_velocity(action, torque, self.compliance)
             mujoco.mj_step(m, d, self._physics_per_tick)
-            self._max_torque = max(self._max_torque, float(np.abs(self._joint_torque()).max()))
+            self._max_torque = max(self._max_torque, float(np.abs(self.joint_torque()).max()))
             self._max_force = max(self._max_force, float(d.sensordata[self._touch]))
             if self._is_unstable():
                 unstable = True
@@ -251,7 +250,7 @@ class InsertionEnv(gym.Env, EzPickle):
         # Out-of-range velocities are clipped to the action bounds, as the arm's limits would.
         return np.clip(action, -MAX_JOINT_VELOCITY, MAX_JOINT_VELOCITY)
 
-    def _joint_torque(self) -> np.ndarray:
+    def joint_torque(self) -> np.ndarray:
         """Gravity-compensated joint torque: what the joints exert against contact (and limits).
         Gravity is compensated exactly, so this is the constraint torque with its sign flipped
         (a torque sensor reads the effort that holds the arm against the obstacle)."""
@@ -282,7 +281,7 @@ class InsertionEnv(gym.Env, EzPickle):
             [
                 d.qpos[self._qpos_adr],
                 d.qvel[self._dof_adr],
-                self._joint_torque(),
+                self.joint_torque(),
                 d.site_xpos[self._ee_site],
             ]
         )
@@ -293,10 +292,10 @@ class InsertionEnv(gym.Env, EzPickle):
 
     def _render_wrist(self) -> np.ndarray:
         if self._camera_renderer is None:
-            self._camera_renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
-        r = self._camera_renderer
-        r.update_scene(self.data, camera="wrist", scene_option=self._camera_option)
-        return r.render()
+            # Group 2 only: hand, fingers, plug, socket, table (not the arm's heavy meshes).
+            size = self.image_size
+            self._camera_renderer = CameraRenderer(self.model, "wrist", size, size, {2})
+        return self._camera_renderer.render(self.data)
 
     def _get_info(self, terminated_by: str | None) -> dict[str, Any]:
         insertion = self._insertion_state()

@@ -37,7 +37,7 @@ class CartesianController:
     def __init__(
         self,
         env: InsertionEnv,
-        gain: float = 2.0,
+        gain: float = 4.0,
         rotation_gain: float = 5.0,
         max_speed: float = 0.03,
         damping: float = 0.02,
@@ -62,7 +62,8 @@ class CartesianController:
         if speed > self.max_speed:
             linear *= self.max_speed / speed
         angular = self.rotation_gain * orientation_error(flange, target_mat)
-        return self.twist_to_action(np.concatenate([linear, angular]))
+        twist = np.concatenate([linear, angular])
+        return self.twist_to_action(twist)
 
 
 class PrivilegedInserter:
@@ -87,7 +88,7 @@ class PrivilegedInserter:
         approach_height: float = 0.01,
         depth: float = 0.022,
         align_tolerance: float = 0.0007,
-        insert_lead: float = 0.005,
+        insert_lead: float = 0.002,
         **controller_kwargs,
     ):
         self.env = env

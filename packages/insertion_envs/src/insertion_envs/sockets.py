@@ -29,7 +29,7 @@ class RoundHole:
     radius: float = 0.00525  # 10 mm plug + 0.5 mm diametral clearance
     depth: float = 0.025
     wall: float = 0.012
-    half_width: float = 0.025  # the square block around the ring
+    half_width: float = 0.03  # the square block around the ring (6 cm wide)
     segments: int = 32
 
 

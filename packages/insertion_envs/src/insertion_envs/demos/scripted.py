@@ -1,0 +1,230 @@
+"""Scripted positive demonstrator: approach, search and insert like a careful human.
+
+A person teaching with a 6-D mouse knows where the socket is only roughly (they see it, a few
+mm off), so they do not fly straight in as :class:`~insertion_envs.controllers.PrivilegedInserter`
+does. They come above where they believe the hole is, lower the plug until it touches, feel
+around for the hole while pressing lightly, and push in once it drops. This demonstrator does
+the same from a *belief* of the socket pose: the true pose (read from the simulator) plus a
+noise drawn at each reset (:class:`PoseNoise`). It acts only through twists sent through the
+teleoperation core (:class:`~insertion_envs.demos.teleop.CartesianTeleop`), exactly the path a
+human demonstration takes. It senses what a teleoperating person senses: where the tip is
+(the arm's kinematics) and that it has stopped moving (contact); never the true pose after
+reset, nor whether the insertion succeeded.
+
+Phases: ``approach`` (to ``approach_height`` above the believed opening, aligned with the
+believed axis) -> ``descend`` (slowly, until the tip stops: contact) -> ``search`` (an
+Archimedean spiral around the believed centre while pressing, until the tip drops past the
+surface it rests on) -> ``insert`` (down the axis, laterally compliant).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from insertion_envs.base_env import InsertionEnv
+from insertion_envs.controllers import aligned_orientation
+from insertion_envs.demos.teleop import CartesianTeleop, pose_twist
+
+
+@dataclass(frozen=True)
+class PoseNoise:
+    """How wrong the demonstrator's belief of the socket pose is, drawn once per episode.
+
+    Attributes:
+        position_std: std (m) of the error of the believed opening, per lateral axis of the
+            socket frame (a person's visual estimate).
+        position_max: the lateral error is clipped to this radius (m).
+        height_std: std (m) of the error along the socket axis.
+        axis_std: std (rad) of the error of the believed socket axis, per tilt direction.
+    """
+
+    position_std: float = 0.0015
+    position_max: float = 0.003
+    height_std: float = 0.001
+    axis_std: float = 0.005
+
+    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Lateral-and-height error (3,), socket frame; axis tilt error (2,), rad."""
+        lateral = rng.normal(0.0, self.position_std, 2)
+        radius = np.linalg.norm(lateral)
+        if radius > self.position_max:
+            lateral *= self.position_max / radius
+        error = np.array([lateral[0], lateral[1], rng.normal(0.0, self.height_std)])
+        return error, rng.normal(0.0, self.axis_std, 2)
+
+
+def believed_socket(
+    env: InsertionEnv, position_error: np.ndarray, axis_error: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Believed opening position and axis: the true ones, perturbed."""
+    opening, frame = env.socket_frame()
+    position = opening + frame @ position_error
+    axis = frame @ np.array([axis_error[0], axis_error[1], 1.0])
+    return position, axis / np.linalg.norm(axis)
+
+
+def socket_basis(axis: np.ndarray) -> np.ndarray:
+    """Columns x, y, z: an orthonormal frame with z along ``axis`` (the lateral plane is x-y)."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, axis)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
+
+
+class ScriptedInserter:
+    """Positive demonstrator (see the module docstring). Call :meth:`reset` after
+    ``env.reset``, then call it with each observation for the action.
+
+    Args:
+        env: the unwrapped insertion env.
+        rng: draws the belief error (and the spiral's start angle).
+        noise: the belief error model.
+        approach_height: waypoint above the believed opening (m).
+        approach_speed: tip speed while approaching (m/s).
+        descend_speed: tip speed while lowering onto the socket (m/s).
+        search_speed: speed along the search spiral (m/s).
+        spiral_pitch: radial growth of the spiral per turn (m); under the ~2.5 mm width of
+            lateral offsets from which the chamfered plug drops into the hole.
+        press_depth: while searching the target is this far (m) below the surface the tip
+            rests on: a light push, yielded to by the admittance layer.
+        drop_depth: a tip this far (m) below that surface has caught the hole's edge with its
+            chamfer: the spiral stops and the push down, laterally compliant, centres it.
+        below_belief: descending this far (m) below the believed opening without touching
+            anything means the plug is going into the hole.
+        wiggle: radius (m) of the circles around the caught point while the plug is not yet
+            seated; ``wiggle_steps`` steps per circle.
+        seated_depth: below the surface by this much (m) the bore guides the plug alone.
+        insert_speed: tip speed while inserting (m/s).
+        insert_lead: during the insertion the target runs this far (m) ahead of the tip.
+        contact_motion: a tip moving less than this (m) per step along the axis while
+            commanded down is taken to be resting on something.
+    """
+
+    name = "insert"
+
+    def __init__(
+        self,
+        env: InsertionEnv,
+        rng: np.random.Generator | None = None,
+        noise: PoseNoise | None = None,
+        approach_height: float = 0.006,
+        approach_speed: float = 0.025,
+        descend_speed: float = 0.008,
+        search_speed: float = 0.008,
+        spiral_pitch: float = 0.0018,
+        press_depth: float = 0.002,
+        drop_depth: float = 0.0004,
+        insert_lead: float = 0.006,
+        contact_motion: float = 0.0003,
+        below_belief: float = 0.004,
+        wiggle: float = 0.0008,
+        wiggle_steps: int = 4,
+        seated_depth: float = 0.0025,
+        insert_speed: float = 0.015,
+    ):
+        self.env = env
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.noise = noise if noise is not None else PoseNoise()
+        self.teleop = CartesianTeleop.for_env(env)
+        self.approach_height, self.approach_speed = approach_height, approach_speed
+        self.descend_speed, self.search_speed = descend_speed, search_speed
+        self.spiral_pitch, self.press_depth = spiral_pitch, press_depth
+        self.drop_depth, self.insert_lead = drop_depth, insert_lead
+        self.contact_motion = contact_motion
+        self.below_belief = below_belief
+        self.wiggle, self.wiggle_steps = wiggle, wiggle_steps
+        self.seated_depth, self.insert_speed = seated_depth, insert_speed
+        self.phase = "approach"
+
+    def reset(self) -> None:
+        """Draw this episode's belief of the socket pose (call after ``env.reset``)."""
+        position_error, axis_error = self.noise.sample(self.rng)
+        self.position_error, self.axis_error = position_error, axis_error
+        self.centre, axis = believed_socket(self.env, position_error, axis_error)
+        self.basis = socket_basis(axis)
+        self.orientation = aligned_orientation(axis)
+        self.phase = "approach"
+        self._last_height: float | None = None
+        self._surface = 0.0
+        self._anchor = np.zeros(2)
+        self._wiggle_angle = 0.0
+        self._angle = float(self.rng.uniform(0.0, 2.0 * np.pi))
+        self._arc = 0.0
+
+    # geometry in the believed socket frame --------------------------------------------------
+
+    def _local(self, point: np.ndarray) -> np.ndarray:
+        return self.basis.T @ (point - self.centre)
+
+    def _world(self, local: np.ndarray) -> np.ndarray:
+        return self.centre + self.basis @ local
+
+    def _servo(self, local_target: np.ndarray, speed: float) -> np.ndarray:
+        tip, flange = self.env.plug_tip()
+        twist = pose_twist(
+            tip, flange, self._world(local_target), self.orientation, max_speed=speed
+        )
+        return self.teleop(twist)
+
+    # policy ---------------------------------------------------------------------------------
+
+    def __call__(self, observation=None) -> np.ndarray:
+        tip, _ = self.env.plug_tip()
+        local = self._local(tip)
+        height = float(local[2])
+        moved = None if self._last_height is None else self._last_height - height
+        self._last_height = height
+
+        if self.phase == "approach":
+            target = np.array([0.0, 0.0, self.approach_height])
+            if np.linalg.norm(local - target) < 0.001:
+                self.phase = "descend"
+            else:
+                return self._servo(target, self.approach_speed)
+        if self.phase == "descend":
+            if height < -self.below_belief:  # went straight in: the bore guides it
+                self.phase = "insert"
+                self._surface = height + self.seated_depth
+            elif moved is not None and moved < self.contact_motion and height < 0.003:
+                self._surface = height
+                self.phase = "search"
+            else:
+                target = np.array([0.0, 0.0, height - self.insert_lead])
+                return self._servo(target, self.descend_speed)
+        if self.phase == "search":
+            if height >= self._surface - self.drop_depth:
+                return self._servo(self._spiral_target(), self.search_speed)
+        if self.phase == "search":  # just caught: wiggle around here until the plug drops
+            self.phase = "insert"
+            self._anchor = local[:2].copy()
+            self._wiggle_angle = float(self.rng.uniform(0.0, 2.0 * np.pi))
+        return self._insert(local)
+
+    def _insert(self, local: np.ndarray) -> np.ndarray:
+        """Push down the axis. Until the plug is well inside the bore (its chamfer may rest on
+        the rim, where a straight push can stall), circle the caught point by ``wiggle``, as a
+        person wiggles a plug in; deeper, follow the bore wherever it holds the tip."""
+        height = float(local[2])
+        if height > self._surface - self.seated_depth:
+            self._wiggle_angle += 2.0 * np.pi / self.wiggle_steps
+            offset = self.wiggle * np.array(
+                [np.cos(self._wiggle_angle), np.sin(self._wiggle_angle)]
+            )
+            lateral = self._anchor + offset
+        else:
+            lateral = local[:2]
+        target = np.array([lateral[0], lateral[1], height - self.insert_lead])
+        return self._servo(target, self.insert_speed)
+
+    def _spiral_target(self) -> np.ndarray:
+        """Next point of the spiral r = pitch * turns, advanced by one step's arc length."""
+        self._arc += self.search_speed * self.env.dt
+        # Arc length of r = b * phi is ~ b * phi^2 / 2, so phi = sqrt(2 s / b), b = pitch / 2 pi.
+        b = self.spiral_pitch / (2.0 * np.pi)
+        phi = np.sqrt(2.0 * self._arc / b)
+        radius = b * phi
+        angle = self._angle + phi
+        depth = self._surface - self.press_depth
+        return np.array([radius * np.cos(angle), radius * np.sin(angle), depth])

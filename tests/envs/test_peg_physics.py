@@ -1,0 +1,128 @@
+"""Physical soundness of the peg task: a controller that knows the socket pose inserts, the same
+controller 2 mm off does not, the admittance layer bounds contact forces, safety rules fire."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from insertion_envs.controllers import CartesianController, PrivilegedInserter
+
+VARIANTS = ["PegInsertFixed-v0", "PegInsertLessRandom-v0", "PegInsertRandom-v0"]
+
+
+def run_inserter(env_id, seed, aim_offset=(0.0, 0.0)):
+    env = gym.make(env_id, use_camera=False)
+    env.reset(seed=seed)
+    inserter = PrivilegedInserter(env.unwrapped, aim_offset=aim_offset)
+    while True:
+        _, reward, terminated, truncated, info = env.step(inserter())
+        if terminated or truncated:
+            return reward, info
+
+
+@pytest.mark.parametrize("env_id", VARIANTS)
+def test_privileged_controller_inserts(env_id):
+    for seed in range(4):
+        reward, info = run_inserter(env_id, seed)
+        assert info["terminated_by"] == "success", (seed, info)
+        assert info["is_success"] and reward == 1.0
+        assert info["insertion_depth"] >= 0.015
+
+
+@pytest.mark.parametrize("env_id", VARIANTS)
+def test_aimed_two_mm_off_the_axis_does_not_insert(env_id):
+    for seed, direction in enumerate([(1, 0), (0, 1), (-1, 0), (0, -1)]):
+        reward, info = run_inserter(env_id, seed, aim_offset=0.002 * np.array(direction))
+        assert not info["is_success"] and reward == 0.0, (seed, info)
+        # It rests on the socket face: at the opening's height, not in the bore.
+        assert abs(info["insertion_depth"]) < 0.002
+
+
+def push_into_socket_face(compliance, steps=12):
+    """Plug tip 1 cm beside the hole, just above the socket face, then a push at full joint
+    speed towards a point 3 cm below the face. Returns the peak contact force of each step."""
+    env = gym.make("PegInsertFixed-v0", use_camera=False, compliance=compliance).unwrapped
+    env.reset(seed=0)
+    controller = CartesianController(env)
+    opening, frame = env.socket_frame()
+    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
+    for _ in range(15):
+        env.step(controller.action(beside, env.plug_tip()[1]))
+    below = beside - 0.03 * frame[:, 2]
+    forces = []
+    for _ in range(steps):
+        action = controller.action(below, env.plug_tip()[1])
+        action *= 0.1 / np.abs(action).max()  # full speed
+        _, _, terminated, _, info = env.step(action)
+        assert not terminated, info["terminated_by"]
+        forces.append(info["max_contact_force"])
+    return np.array(forces)
+
+
+def test_admittance_bounds_contact_force_when_pushing_into_the_socket():
+    compliant = push_into_socket_face(compliance=0.05)
+    stiff = push_into_socket_face(compliance=0.0)
+    assert compliant[0] > 1.0, "the plug never touched the socket face"
+    # With the admittance layer the push settles at a few newtons (sigma * tau = v_a) ...
+    assert compliant[4:].max() < 10.0
+    # ... without it the servo winds up: the force grows step after step.
+    assert np.all(np.diff(stiff[1:8]) > 10.0)
+    assert stiff[7] > 10.0 * compliant[7]
+
+
+def test_full_speed_away_from_the_socket_ends_by_the_workspace_rule():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    env.reset(seed=0)
+    controller = CartesianController(env.unwrapped)
+    for step in range(40):
+        action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+        _, reward, terminated, truncated, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and info["terminated_by"] == "workspace" and reward == 0.0
+    assert step < 39
+
+
+def test_rotating_the_wrist_ends_by_the_orientation_rule():
+    env = gym.make("PegInsertFixed-v0", use_camera=False, max_tilt=0.1)
+    env.reset(seed=0)
+    action = np.zeros(7)
+    action[5] = 0.1  # wrist pitch: tilts the plug about a point close to the tip
+    for _ in range(40):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and info["terminated_by"] in {"orientation", "workspace"}
+    assert info["terminated_by"] == "orientation"
+
+
+def opening_positions(env_id, n=100):
+    env = gym.make(env_id, use_camera=False)
+    return np.array([env.reset(seed=s)[1]["socket_pose"]["position"] for s in range(n)])
+
+
+def total_range(points):
+    """Largest distance between two of the points (m)."""
+    diffs = points[:, None, :] - points[None, :, :]
+    return float(np.linalg.norm(diffs, axis=-1).max())
+
+
+def test_socket_opening_moves_two_to_four_cm_in_random_less_in_less_random_not_in_fixed():
+    random = total_range(opening_positions("PegInsertRandom-v0"))
+    less = total_range(opening_positions("PegInsertLessRandom-v0"))
+    fixed = total_range(opening_positions("PegInsertFixed-v0"))
+    assert 0.02 <= random <= 0.04
+    assert 0.0 < less < random
+    assert fixed == 0.0
+
+
+def test_socket_pose_option_and_ranges():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    _, info = env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": -0.02}})
+    assert info["socket_pose"]["pan"] == 0.1 and info["socket_pose"]["tilt"] == -0.02
+    poses = [env.reset(seed=s)[1]["socket_pose"] for s in range(50)]
+    pans, tilts = np.array([p["pan"] for p in poses]), np.array([p["tilt"] for p in poses])
+    assert np.all(np.abs(pans) <= 0.2) and np.all(np.abs(tilts) <= 0.05)
+    assert pans.std() > 0.05
