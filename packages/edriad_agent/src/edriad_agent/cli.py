@@ -1,0 +1,144 @@
+"""Command line: ``edriad train`` and ``edriad eval``.
+
+    edriad train --env Pendulum-v1 --preset fast --total-env-steps 400 --out runs/pendulum
+    edriad train --env PegInsertRandom-v0 --env-module insertion_envs --demos <minari id|path>
+    edriad train ... --resume                      # continue a killed run in --out
+    edriad eval --checkpoint runs/pendulum --episodes 10
+
+Every field of :class:`edriad_agent.config.EDRIADConfig` is an option (``--actor-lr``,
+``--no-use-bc``, ``--obs-groups 7 7 7 3 8`` ...). ``--preset`` (paper|fast) and ``--variant``
+(edriad, bc_only, baseline, no_bc, ...) choose the defaults that the other options then override.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import tyro
+
+from edriad_agent.config import PRESETS, VARIANTS, EDRIADConfig, paper, with_variant
+
+
+@dataclass
+class TrainArgs:
+    env: str = ""
+    """Gymnasium env id (Box observations and actions)."""
+    env_module: str | None = None
+    """Module to import before ``gym.make`` (e.g. ``insertion_envs``, which registers envs)."""
+    demos: str | None = None
+    """Demonstrations: a local Minari dataset id or a dataset folder."""
+    observation_fn: str | None = None
+    """``module:function`` mapping a Minari episode's raw observations to (T+1, obs_dim)."""
+    out: Path = Path("runs/edriad")
+    """Output folder: metrics.csv, tensorboard/, checkpoint.pt."""
+    resume: bool = False
+    """Continue the run whose checkpoint is in ``--out``."""
+    preset: Literal["paper", "fast"] = "paper"
+    """Hyperparameter preset that the other options override."""
+    variant: str = "edriad"
+    """Method variant: edriad, bc_only, baseline, or a single ablation (no_bc, ...)."""
+    config: EDRIADConfig = field(default_factory=paper)
+
+
+@dataclass
+class EvalArgs:
+    checkpoint: Path = Path("runs/edriad")
+    """Checkpoint file or run folder."""
+    episodes: int = 10
+    """Number of evaluation episodes."""
+    env: str | None = None
+    """Env id (default: the one recorded in the checkpoint)."""
+    env_module: str | None = None
+    """Module to import before ``gym.make``."""
+    seed: int = 12345
+    """Seed of the first evaluation episode (episode i uses seed + i)."""
+
+
+def _scan(argv: Sequence[str], name: str, default: str) -> str:
+    for i, a in enumerate(argv):
+        if a == f"--{name}" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith(f"--{name}="):
+            return a.split("=", 1)[1]
+    return default
+
+
+def _resolve(spec: str):
+    module, _, attr = spec.partition(":")
+    if not attr:
+        raise ValueError(f"expected 'module:function', got {spec!r}")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _train(argv: Sequence[str]) -> int:
+    preset = _scan(argv, "preset", "paper")
+    variant = _scan(argv, "variant", "edriad")
+    if preset not in PRESETS:
+        raise SystemExit(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+    if variant not in VARIANTS:
+        raise SystemExit(f"unknown variant {variant!r}; choose one of {sorted(VARIANTS)}")
+    default = TrainArgs(config=with_variant(PRESETS[preset](), variant))
+    args = tyro.cli(
+        TrainArgs, args=list(argv), default=default, prog="edriad train",
+        config=(tyro.conf.OmitArgPrefixes,),
+    )  # fmt: skip
+    if not args.env:
+        raise SystemExit("edriad train: --env is required")
+    if args.env_module:
+        importlib.import_module(args.env_module)
+    from edriad_agent.training import Trainer
+
+    demos = None
+    if args.demos and not args.resume:
+        from edriad_agent.demos import load_minari_demos
+
+        fn = _resolve(args.observation_fn) if args.observation_fn else None
+        demos = load_minari_demos(args.demos, observation_fn=fn)
+    trainer = Trainer(args.env, args.config, demos, args.out, resume=args.resume)
+    result = trainer.train()
+    summary = {k: v for k, v in dataclasses.asdict(result).items() if k != "rows"}
+    summary["checkpoint"] = str(result.checkpoint)
+    print(json.dumps(summary))
+    return 0
+
+
+def _eval(argv: Sequence[str]) -> int:
+    args = tyro.cli(EvalArgs, args=list(argv), prog="edriad eval")
+    if args.env_module:
+        importlib.import_module(args.env_module)
+    from edriad_agent.checkpoint import load_checkpoint
+    from edriad_agent.evaluation import evaluate, load_policy
+
+    env_id = args.env or load_checkpoint(args.checkpoint).get("env_id")
+    if not env_id:
+        raise SystemExit("edriad eval: the checkpoint records no env id; pass --env")
+    policy = load_policy(args.checkpoint, env_id)
+    result = evaluate(policy, env_id, episodes=args.episodes, seed=args.seed)
+    print(json.dumps(dataclasses.asdict(result)))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    usage = "usage: edriad {train,eval} [options]  (edriad train --help)"
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage)
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command == "train":
+        return _train(rest)
+    if command == "eval":
+        return _eval(rest)
+    print(f"unknown command {command!r}; {usage}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,229 @@
+"""One EDRIAD learning update, and the Learner that owns networks, targets and optimisers.
+
+One update on a batch, with S = environment steps so far (paper, Summary of losses):
+
+    a' = pi_target(s'),  Z' = softmax(Q_target(s', a'))
+    target = Phi(r + gamma (1 - terminated) Z')                     categorical_projection
+    L_critic = L_TD + exp(-S/lambda_e) (L_c + L_p)
+    L_actor  = ramp(S) L_AC + exp(-S/lambda_e) L_BC,   L_AC = -E[Q(s, pi(s))]
+
+Both losses use the parameters from before the update (as in DDPG/D4PG); the critic's weights get
+no gradient from L_AC and the actor none from L_critic. For speed the critic is evaluated once on
+the stacked batch [(s, a); (s, pi(s))] (see ``networks._SplitLinear``), both losses are
+backpropagated together in one backward pass, and fused Adam steps both networks. Targets are
+copied from the online networks every ``target_update_period`` updates.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from contextlib import nullcontext
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from edriad_agent import losses
+from edriad_agent.config import EDRIADConfig
+from edriad_agent.networks import Actor, Critic
+from edriad_agent.replay import Batch
+from edriad_agent.schedule import ac_weight, demo_weight
+
+#: Names of the values in the vector returned by :meth:`Learner.update` (metric names).
+METRIC_NAMES = (
+    "losses/critic_td",
+    "losses/classification",
+    "losses/progress",
+    "losses/bc",
+    "losses/actor_critic",
+    "losses/critic_total",
+    "losses/actor_total",
+    "values/q_mean",
+)
+
+
+def set_torch_threads(n: int) -> int:
+    """Set torch's intra-op threads (0 = the cores this process may use); returns the number."""
+    if n <= 0:
+        try:
+            n = len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - non-Linux
+            n = os.cpu_count() or 1
+    if torch.get_num_threads() != n:
+        torch.set_num_threads(n)
+    return n
+
+
+def _adam(params, lr: float, config: EDRIADConfig) -> torch.optim.Adam:
+    betas = (config.adam_beta1, config.adam_beta2)
+    try:
+        return torch.optim.Adam(params, lr=lr, betas=betas, fused=True)
+    except (RuntimeError, TypeError):  # pragma: no cover - fused unavailable
+        return torch.optim.Adam(params, lr=lr, betas=betas, foreach=True)
+
+
+class Learner:
+    """Networks, target networks, optimisers and the update step."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        config: EDRIADConfig,
+        obs_offset: Tensor | None = None,
+        obs_scale: Tensor | None = None,
+    ):
+        self.config = config
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.actor = Actor(obs_dim, act_dim, config.actor_hidden)
+        self.critic = Critic(
+            obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional
+        )
+        self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
+        self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = _adam(self.actor.parameters(), config.actor_lr, config)
+        self.critic_opt = _adam(self.critic.parameters(), config.critic_lr, config)
+        self.atoms = torch.linspace(config.v_min, config.v_max, config.num_atoms)
+        offset = torch.zeros(obs_dim) if obs_offset is None else torch.as_tensor(obs_offset)
+        scale = torch.ones(obs_dim) if obs_scale is None else torch.as_tensor(obs_scale)
+        self.obs_offset = offset.float().clone()
+        self.obs_inv_scale = (1.0 / scale.float()).clone()
+        self.num_updates = 0
+        self._autocast = config.precision == "bfloat16"
+
+    # -- helpers -------------------------------------------------------------------------------
+    def normalize(self, obs: Tensor) -> Tensor:
+        return (obs - self.obs_offset) * self.obs_inv_scale
+
+    def weights(self, env_steps: int) -> tuple[float, float]:
+        """(demo loss weight, actor-critic weight) at S = ``env_steps``, with the switches."""
+        c = self.config
+        if c.bc_only:
+            return 1.0, 0.0
+        return demo_weight(env_steps, c.lambda_e), ac_weight(env_steps, c.lambda_ac, c.ac_ramp)
+
+    def update_targets(self) -> None:
+        with torch.no_grad():
+            for net, target in ((self.actor, self.target_actor), (self.critic, self.target_critic)):
+                for p, tp in zip(net.parameters(), target.parameters(), strict=True):
+                    tp.copy_(p)
+
+    def _autocast_ctx(self):
+        if self._autocast:
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return nullcontext()
+
+    # -- the update ----------------------------------------------------------------------------
+    def compute_losses(self, batch: Batch, env_steps: int) -> tuple[Tensor, Tensor]:
+        """Forward both losses on ``batch`` at S = ``env_steps``.
+
+        Returns ``(total, metrics)``: ``total = L_critic + L_actor`` (a scalar whose gradient is
+        the critic's gradient on the critic's parameters and the actor's on the actor's), and a
+        detached vector ordered as :data:`METRIC_NAMES`.
+        """
+        c = self.config
+        w_demo, w_ac = self.weights(env_steps)
+        n = batch.obs.shape[0]
+        zero = batch.reward.new_zeros(())
+        obs = self.normalize(batch.obs)
+        with self._autocast_ctx():
+            pi = self.actor(obs)
+            if c.bc_only:
+                bc = losses.bc_loss(pi, batch.action, batch.expert, batch.positive, c.lambda_bc)
+                vec = torch.stack([zero, zero, zero, bc, zero, zero, bc, zero])
+                return bc, vec.detach().float()
+
+            with torch.no_grad():
+                next_obs = self.normalize(batch.next_obs)
+                next_out = self.target_critic(next_obs, self.target_actor(next_obs))
+                discounts = c.discount * (1.0 - batch.terminated)
+                if c.distributional:
+                    next_probs = F.softmax(next_out.value.float(), dim=-1)
+                    target = losses.categorical_projection(
+                        next_probs, batch.reward, discounts, self.atoms
+                    )
+                else:
+                    target = batch.reward + discounts * next_out.value[:, 0].float()
+
+            use_ac = w_ac != 0.0
+            critic_in = torch.cat([obs, batch.action], dim=1)
+            if use_ac:
+                actor_in = torch.cat([obs, pi], dim=1)
+                out = self.critic.forward_split(torch.cat([critic_in, actor_in], dim=0), n)
+            else:  # ramp(S) = 0 (pretraining): L_AC has no gradient, skip its critic pass
+                out = self.critic.forward_split(critic_in, n)
+            value = out.value.float()
+            if c.distributional:
+                td = losses.distributional_td_loss(value[:n], target)
+                q_all = losses.expected_q(value, self.atoms)
+            else:
+                td = losses.scalar_td_loss(value[:n, 0], target)
+                q_all = value[:, 0]
+
+            cls = (
+                losses.classification_loss(
+                    out.class_logit[:n].float(), batch.positive, batch.expert, c.lambda_c
+                )
+                if c.use_classification
+                else zero
+            )
+            prog = (
+                losses.progress_loss(
+                    out.progress[:n].float(), batch.progress, batch.positive, c.lambda_p
+                )
+                if c.use_progress
+                else zero
+            )
+            bc = (
+                losses.bc_loss(pi.float(), batch.action, batch.expert, batch.positive, c.lambda_bc)
+                if c.use_bc
+                else zero
+            )
+            ac = losses.actor_critic_loss(q_all[n:]) if use_ac else zero
+            critic_loss = td + w_demo * (cls + prog)
+            actor_loss = w_ac * ac + w_demo * bc
+            total = critic_loss + actor_loss
+        q_mean = q_all[:n].mean()
+        vec = torch.stack([td, cls, prog, bc, ac, critic_loss, actor_loss, q_mean])
+        return total, vec.detach().float()
+
+    def update(self, batch: Batch, env_steps: int) -> Tensor:
+        """One learning update; returns the metric vector (see :data:`METRIC_NAMES`)."""
+        total, vec = self.compute_losses(batch, env_steps)
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad(set_to_none=True)
+        total.backward()
+        if self.actor.layers[0].weight.grad is not None:
+            self.actor_opt.step()
+        if not self.config.bc_only:
+            self.critic_opt.step()
+        self.num_updates += 1
+        if self.num_updates % self.config.target_update_period == 0:
+            self.update_targets()
+        return vec
+
+    # -- state ---------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "target_actor": self.target_actor.state_dict(),
+            "target_critic": self.target_critic.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "obs_offset": self.obs_offset,
+            "obs_inv_scale": self.obs_inv_scale,
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.target_actor.load_state_dict(state["target_actor"])
+        self.target_critic.load_state_dict(state["target_critic"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.obs_offset = state["obs_offset"].clone()
+        self.obs_inv_scale = state["obs_inv_scale"].clone()
+        self.num_updates = int(state["num_updates"])
