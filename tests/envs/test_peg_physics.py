@@ -76,13 +76,12 @@ def test_full_speed_away_from_the_socket_ends_by_the_workspace_rule():
     env = gym.make("PegInsertRandom-v0", use_camera=False)
     env.reset(seed=0)
     controller = CartesianController(env.unwrapped)
-    for step in range(40):
+    for _ in range(39):
         action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
         _, reward, terminated, truncated, info = env.step(action)
         if terminated:
             break
     assert terminated and info["terminated_by"] == "workspace" and reward == 0.0
-    assert step < 39
 
 
 def test_rotating_the_wrist_ends_by_the_orientation_rule():

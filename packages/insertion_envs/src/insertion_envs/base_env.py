@@ -17,7 +17,12 @@ from gymnasium.utils import EzPickle
 from insertion_envs.admittance import DEFAULT_COMPLIANCE, RATE_HZ, admittance_velocity
 from insertion_envs.kinematics import solve_ik
 from insertion_envs.rendering import CameraRenderer
-from insertion_envs.robot import ARM_JOINTS, END_EFFECTOR_SITE
+from insertion_envs.robot import (
+    ARM_JOINTS,
+    END_EFFECTOR_SITE,
+    SCENE_CAMERA_GROUPS,
+    WRIST_CAMERA_GROUPS,
+)
 from insertion_envs.scene import SOCKET_OPENING, PanTilt, SceneConfig, build_model
 
 MAX_JOINT_VELOCITY = 0.1  # rad/s, the paper's action bound
@@ -193,6 +198,9 @@ class InsertionEnv(gym.Env, EzPickle):
             self._viewer = MujocoRenderer(
                 self.model, self.data, camera_name="scene", width=width, height=height
             )
+        # Draw the detailed arm, not the wrist camera's low-poly hand.
+        viewer = self._viewer._get_viewer(self.render_mode)
+        viewer.vopt.geomgroup[:] = [int(g in SCENE_CAMERA_GROUPS) for g in range(6)]
         return self._viewer.render(self.render_mode)
 
     def close(self):
@@ -292,9 +300,10 @@ class InsertionEnv(gym.Env, EzPickle):
 
     def _render_wrist(self) -> np.ndarray:
         if self._camera_renderer is None:
-            # Group 2 only: hand, fingers, plug, socket, table (not the arm's heavy meshes).
             size = self.image_size
-            self._camera_renderer = CameraRenderer(self.model, "wrist", size, size, {2})
+            self._camera_renderer = CameraRenderer(
+                self.model, "wrist", size, size, WRIST_CAMERA_GROUPS
+            )
         return self._camera_renderer.render(self.data)
 
     def _get_info(self, terminated_by: str | None) -> dict[str, Any]:

@@ -7,8 +7,9 @@ that the scene attaches. Here the arm becomes what the task needs:
   at the opening that holds the plug) and the position actuators of the original are replaced by
   the joint-velocity servo below;
 * every link is gravity-compensated (``gravcomp=1``), as a real arm's controller does;
-* geoms are sorted into groups: arm visual meshes in group 1, hand and finger visuals in group 2
-  (the only group the wrist camera draws, with the plug and socket), collision meshes in group 3.
+* geoms are sorted into groups (below) so that the wrist camera draws only what it can see,
+  with a low-poly hand: the Panda's visual meshes have ~134k triangles and would cost 10-40 ms
+  per software-rendered frame, the wrist view ~1 ms.
 """
 
 from __future__ import annotations
@@ -19,6 +20,14 @@ from functools import cache
 
 import mujoco
 import numpy as np
+
+# Geom groups. The scene camera draws 0 and 1, the wrist camera 0 and 2.
+GROUP_SHARED = 0  # fingers, plug, socket unit, table
+GROUP_ARM_VISUAL = 1  # the arm's detailed visual meshes
+GROUP_WRIST_PROXY = 2  # a low-poly hand for the wrist camera
+GROUP_COLLISION = 3
+SCENE_CAMERA_GROUPS = frozenset({GROUP_SHARED, GROUP_ARM_VISUAL})
+WRIST_CAMERA_GROUPS = frozenset({GROUP_SHARED, GROUP_WRIST_PROXY})
 
 # Collision bits: the arm and the plug touch the socket unit and the table, never each other.
 ROBOT_BIT, PLUG_BIT, FIXTURE_BIT = 1, 2, 4
@@ -97,15 +106,22 @@ def panda_spec(finger_opening: float) -> mujoco.MjSpec:
         if body.name != "world":
             body.gravcomp = 1.0
 
-    hand_bodies = {"link7", "leftfinger", "rightfinger"}
-    for geom in spec.geoms:
+    for geom in list(spec.geoms):
         is_visual = geom.contype == 0 and geom.conaffinity == 0
         if is_visual:
-            geom.group = 2 if geom.parent.name in hand_bodies else 1
+            fingers = geom.parent.name in {"leftfinger", "rightfinger"}  # 32 faces each
+            geom.group = GROUP_SHARED if fingers else GROUP_ARM_VISUAL
         else:
-            geom.group = 3
+            geom.group = GROUP_COLLISION
             geom.contype, geom.conaffinity = ROBOT_BIT, FIXTURE_BIT
             geom.margin = 0.0
+            if geom.meshname == "hand_col":  # 200 faces instead of the visual's 7078
+                proxy = geom.parent.add_geom(
+                    type=mujoco.mjtGeom.mjGEOM_MESH, meshname="hand_col", pos=geom.pos,
+                    quat=geom.quat, contype=0, conaffinity=0, group=GROUP_WRIST_PROXY,
+                    rgba=[0.9, 0.9, 0.88, 1.0], mass=0.0,
+                )  # fmt: skip
+                proxy.name = "hand_wrist_proxy"
     return spec
 
 

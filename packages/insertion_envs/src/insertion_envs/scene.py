@@ -16,6 +16,7 @@ import numpy as np
 
 from insertion_envs.robot import (
     FIXTURE_BIT,
+    GROUP_SHARED,
     HAND_BODY,
     PLUG_BIT,
     ROBOT_BIT,
@@ -107,6 +108,7 @@ def _add_world(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     # Software rendering: no shadows, no multisampling (see DESIGN: ~0.7 ms per wrist frame).
     spec.visual.quality.shadowsize = 0
     spec.visual.quality.offsamples = 0
+    spec.visual.quality.numslices = 16  # cylinders: 16 facets are plenty at 128x128
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.global_.offwidth = 640
@@ -123,7 +125,7 @@ def _add_world(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         width=256,
         height=256,
     )
-    grid = spec.add_material(name="table", texrepeat=[8, 8])
+    grid = spec.add_material(name="table", texrepeat=[16, 16], texuniform=False)
     grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     world = spec.worldbody
     world.add_light(
@@ -133,9 +135,14 @@ def _add_world(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         pos=[0.2, 0.6, 1.2], dir=[0.2, -0.4, -1], diffuse=[0.4, 0.4, 0.4], castshadow=False
     )
     table = world.add_geom(
-        name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05], material="table"
+        # A box, not a plane: MuJoCo draws planes as a fine grid, costly in software rendering.
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[1.0, 1.0, 0.01],
+        pos=[0.3, 0.0, -0.01],
+        material="table",
     )
-    table.group = 2
+    table.group = GROUP_SHARED
     table.contype, table.conaffinity = FIXTURE_BIT, ROBOT_BIT | PLUG_BIT
     world.add_camera(
         name="scene",
@@ -173,7 +180,7 @@ def _add_plug_and_camera(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     )
     for geom in (shaft_geom, tip_geom):
         geom.rgba = plug.rgba
-        geom.group = 2
+        geom.group = GROUP_SHARED
         geom.contype, geom.conaffinity = PLUG_BIT, FIXTURE_BIT
         geom.friction = (0.5, 0.005, 0.0001)
         geom.margin = 0.0
@@ -211,7 +218,7 @@ def _add_pan_tilt(spec: mujoco.MjSpec, config: SceneConfig, add_socket) -> None:
         size=[0.03, 0, 0],
         rgba=HOUSING_RGBA,
     )
-    base.group = 2
+    base.group = GROUP_SHARED
     base.contype, base.conaffinity = FIXTURE_BIT, ROBOT_BIT | PLUG_BIT
     position, quat = pt.opening_pose(0.0, 0.0)
     mount = spec.worldbody.add_body(name="socket", mocap=True, pos=position, quat=quat)
@@ -225,7 +232,7 @@ def _add_pan_tilt(spec: mujoco.MjSpec, config: SceneConfig, add_socket) -> None:
         contype=0,
         conaffinity=0,
     )
-    bracket.group = 2
+    bracket.group = GROUP_SHARED
     mount.add_site(name="socket_opening", size=[0.002, 0, 0])
     add_socket(mount)
 

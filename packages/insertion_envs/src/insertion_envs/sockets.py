@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import mujoco
 
-from insertion_envs.robot import FIXTURE_BIT, PLUG_BIT, ROBOT_BIT
+from insertion_envs.robot import FIXTURE_BIT, GROUP_SHARED, PLUG_BIT, ROBOT_BIT
 
 CONTACT_SOLREF = (0.002, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
@@ -34,10 +34,10 @@ class RoundHole:
 
 
 def add_fixture_geom(body: mujoco.MjsBody, **attributes) -> mujoco.MjsGeom:
-    """A geom of the socket unit: visible to the wrist camera (group 2) and colliding with the
+    """A geom of the socket unit: visible to both cameras and colliding with the
     arm and plug, with the stiff contact parameters."""
     geom = body.add_geom(**attributes)
-    geom.group = 2
+    geom.group = GROUP_SHARED
     geom.contype = FIXTURE_BIT
     geom.conaffinity = ROBOT_BIT | PLUG_BIT
     geom.solref = CONTACT_SOLREF
