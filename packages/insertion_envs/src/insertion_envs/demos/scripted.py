@@ -40,8 +40,8 @@ class PoseNoise:
         axis_std: std (rad) of the error of the believed socket axis, per tilt direction.
     """
 
-    position_std: float = 0.0015
-    position_max: float = 0.003
+    position_std: float = 0.001
+    position_max: float = 0.002
     height_std: float = 0.001
     axis_std: float = 0.005
 
@@ -93,10 +93,11 @@ class ScriptedInserter:
             chamfer: the spiral stops and the push down, laterally compliant, centres it.
         below_belief: descending this far (m) below the believed opening without touching
             anything means the plug is going into the hole.
-        wiggle: radius (m) of the circles around the caught point while the plug is not yet
-            seated; ``wiggle_steps`` steps per circle.
+        centring_compliance: lateral give (m per N of contact force) while not yet seated.
         seated_depth: below the surface by this much (m) the bore guides the plug alone.
         insert_speed: tip speed while inserting (m/s).
+        max_centring_step: cap (m) on that give per step.
+        patience: steps after a catch with no progress before it is taken for a false one.
         insert_lead: during the insertion the target runs this far (m) ahead of the tip.
         contact_motion: a tip moving less than this (m) per step along the axis while
             commanded down is taken to be resting on something.
@@ -110,19 +111,20 @@ class ScriptedInserter:
         rng: np.random.Generator | None = None,
         noise: PoseNoise | None = None,
         approach_height: float = 0.006,
-        approach_speed: float = 0.025,
-        descend_speed: float = 0.008,
-        search_speed: float = 0.008,
+        approach_speed: float = 0.03,
+        descend_speed: float = 0.01,
+        search_speed: float = 0.01,
         spiral_pitch: float = 0.0018,
         press_depth: float = 0.002,
         drop_depth: float = 0.0004,
         insert_lead: float = 0.006,
         contact_motion: float = 0.0003,
         below_belief: float = 0.004,
-        wiggle: float = 0.0008,
-        wiggle_steps: int = 4,
+        centring_compliance: float = 0.002,
         seated_depth: float = 0.0025,
         insert_speed: float = 0.015,
+        max_centring_step: float = 0.0004,
+        patience: int = 3,
     ):
         self.env = env
         self.rng = rng if rng is not None else np.random.default_rng()
@@ -134,8 +136,10 @@ class ScriptedInserter:
         self.drop_depth, self.insert_lead = drop_depth, insert_lead
         self.contact_motion = contact_motion
         self.below_belief = below_belief
-        self.wiggle, self.wiggle_steps = wiggle, wiggle_steps
+        self.centring_compliance = centring_compliance
         self.seated_depth, self.insert_speed = seated_depth, insert_speed
+        self.max_centring_step, self.patience = max_centring_step, patience
+        self._caught_steps = 0
         self.phase = "approach"
 
     def reset(self) -> None:
@@ -149,6 +153,8 @@ class ScriptedInserter:
         self._last_height: float | None = None
         self._surface = 0.0
         self._anchor = np.zeros(2)
+        self._heights: list[float] = []
+        self._last_target = np.zeros(3)
         self._wiggle_angle = 0.0
         self._angle = float(self.rng.uniform(0.0, 2.0 * np.pi))
         self._arc = 0.0
@@ -186,37 +192,65 @@ class ScriptedInserter:
         if self.phase == "descend":
             if height < -self.below_belief:  # went straight in: the bore guides it
                 self.phase = "insert"
+                self._caught_steps = 0
                 self._surface = height + self.seated_depth
             elif moved is not None and moved < self.contact_motion and height < 0.003:
                 self._surface = height
+                self._last_target = local.copy()
                 self.phase = "search"
             else:
                 target = np.array([0.0, 0.0, height - self.insert_lead])
                 return self._servo(target, self.descend_speed)
         if self.phase == "search":
-            if height >= self._surface - self.drop_depth:
+            # The surface the tip rests on: the highest of the last few heights, so that
+            # settling after the touch-down is not mistaken for a drop into the hole.
+            recent = self._heights[-3:]
+            self._heights.append(height)
+            caught = len(recent) >= 2 and height < max(recent) - self.drop_depth
+            if not caught:
+                self._surface = max(recent) if recent else height
                 return self._servo(self._spiral_target(), self.search_speed)
-        if self.phase == "search":  # just caught: wiggle around here until the plug drops
+            self._surface = max(recent)
+            self._caught_steps = 0
             self.phase = "insert"
-            self._anchor = local[:2].copy()
-            self._wiggle_angle = float(self.rng.uniform(0.0, 2.0 * np.pi))
-        return self._insert(local)
+        if self._is_false_catch(height):
+            self.phase = "search"
+            self._heights = []
+            return self._servo(self._spiral_target(), self.search_speed)
+        return self._insert(local, _joint_torque(observation))
 
-    def _insert(self, local: np.ndarray) -> np.ndarray:
-        """Push down the axis. Until the plug is well inside the bore (its chamfer may rest on
-        the rim, where a straight push can stall), circle the caught point by ``wiggle``, as a
-        person wiggles a plug in; deeper, follow the bore wherever it holds the tip."""
+    def _is_false_catch(self, height: float) -> bool:
+        """Still on the surface ``patience`` steps after a catch: it was not the hole (the
+        plug bounced or tilted); go on searching."""
+        if height < self._surface - self.seated_depth:
+            return False
+        self._caught_steps += 1
+        return self._caught_steps > self.patience and height > self._surface - 2 * self.drop_depth
+
+    def _insert(self, local: np.ndarray, torque: np.ndarray | None) -> np.ndarray:
+        """Push down the axis, following the bore laterally. Until the plug is seated its
+        chamfer may rest on the rim, where a straight push stalls: then, as a person feels
+        which way the plug is pushed and gives way, the tip moves along the lateral contact
+        force (estimated from the joint torques through the Jacobian), which on the rim points
+        to the centre of the hole."""
         height = float(local[2])
-        if height > self._surface - self.seated_depth:
-            self._wiggle_angle += 2.0 * np.pi / self.wiggle_steps
-            offset = self.wiggle * np.array(
-                [np.cos(self._wiggle_angle), np.sin(self._wiggle_angle)]
-            )
-            lateral = self._anchor + offset
-        else:
-            lateral = local[:2]
+        lateral = local[:2].copy()
+        if torque is not None and height > self._surface - self.seated_depth:
+            shift = self.centring_compliance * (self.basis.T @ self._contact_force(torque))[:2]
+            norm = np.linalg.norm(shift)
+            if norm > self.max_centring_step:
+                shift *= self.max_centring_step / norm
+            lateral += shift
         target = np.array([lateral[0], lateral[1], height - self.insert_lead])
         return self._servo(target, self.insert_speed)
+
+    def _contact_force(self, torque: np.ndarray) -> np.ndarray:
+        """Force (N, world) the surroundings exert on the plug tip: tau = J^T w for the wrench
+        w the arm exerts, so the contact force is the linear part of -pinv(J^T) tau."""
+        q = self.env.data.qpos[self.env.arm_qpos_adr]
+        jac = self.teleop.kinematics.jacobian(q)
+        wrench = np.linalg.lstsq(jac.T, torque, rcond=1e-3)[0]
+        return -wrench[:3]
 
     def _spiral_target(self) -> np.ndarray:
         """Next point of the spiral r = pitch * turns, advanced by one step's arc length."""
@@ -227,4 +261,13 @@ class ScriptedInserter:
         radius = b * phi
         angle = self._angle + phi
         depth = self._surface - self.press_depth
-        return np.array([radius * np.cos(angle), radius * np.sin(angle), depth])
+        self._last_target = np.array([radius * np.cos(angle), radius * np.sin(angle), depth])
+        return self._last_target
+
+
+def _joint_torque(observation) -> np.ndarray | None:
+    """The gravity-compensated joint torques of an observation (state[14:21]), if any."""
+    if observation is None:
+        return None
+    state = observation["state"] if isinstance(observation, dict) else observation
+    return np.asarray(state[14:21], dtype=float)
