@@ -1,0 +1,162 @@
+"""The learning update: gradients reach the right networks, and it equals a plain reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from edriad_agent import Learner, ReplayBuffer, fast
+from edriad_agent.losses import bc_loss, classification_loss, progress_loss
+
+from .reference import NaiveLearner
+
+OBS, ACT = 5, 3
+
+
+def make_replay(n: int = 512, seed: int = 0, expert: float | None = None) -> ReplayBuffer:
+    rng = np.random.default_rng(seed)
+    rb = ReplayBuffer(OBS, ACT, initial_capacity=8)  # small: exercises growth
+    ex = rng.uniform(size=n) < 0.5 if expert is None else np.full(n, expert)
+    pos = ex * (rng.uniform(size=n) < 0.7)
+    rb.add_batch(
+        rng.normal(size=(n, OBS)), rng.uniform(-1, 1, (n, ACT)), rng.uniform(size=n) < 0.2,
+        rng.normal(size=(n, OBS)), rng.uniform(size=n) < 0.1, ex, pos, rng.uniform(size=n) * pos,
+    )  # fmt: skip
+    return rb
+
+
+def make_learner(**changes) -> Learner:
+    torch.manual_seed(0)
+    cfg = fast().replace(**changes)
+    return Learner(OBS, ACT, cfg, torch.randn(OBS) * 0.1, torch.rand(OBS) + 0.5)
+
+
+def grads(module) -> list[torch.Tensor]:
+    return [
+        p.grad.clone() if p.grad is not None else torch.zeros_like(p) for p in module.parameters()
+    ]
+
+
+def test_actor_receives_bc_gradient_during_pretraining():
+    learner = make_learner()
+    batch = make_replay(expert=1.0).sample(64, np.random.default_rng(1))
+    total, _ = learner.compute_losses(batch, env_steps=0)  # ramp(0) = 0: only L_BC on the actor
+    total.backward()
+    got = grads(learner.actor)
+    assert any(g.abs().sum() > 0 for g in got)
+    learner.actor.zero_grad()
+    pi = learner.actor(learner.normalize(batch.obs))
+    bc_loss(pi, batch.action, batch.expert, batch.positive, 5.0).backward()
+    for g, ref in zip(got, grads(learner.actor), strict=True):
+        torch.testing.assert_close(g, ref)
+
+
+def test_bc_gradient_not_overwritten_once_actor_critic_is_on():
+    """The actor's gradient is the sum of L_AC and L_BC gradients (neither overwrites the other)."""
+    learner = make_learner()
+    batch = make_replay(expert=1.0).sample(64, np.random.default_rng(1))
+    s = 400
+    w_demo, w_ac = learner.weights(s)
+    assert 0 < w_ac < 1 and 0 < w_demo < 1
+    learner.compute_losses(batch, s)[0].backward()
+    got = grads(learner.actor)
+    with_bc = make_learner(use_bc=False)
+    with_bc.compute_losses(batch, s)[0].backward()
+    ac_only = grads(with_bc.actor)
+    learner.actor.zero_grad()
+    pi = learner.actor(learner.normalize(batch.obs))
+    (w_demo * bc_loss(pi, batch.action, batch.expert, batch.positive, 5.0)).backward()
+    bc_only = grads(learner.actor)
+    for g, a, b in zip(got, ac_only, bc_only, strict=True):
+        torch.testing.assert_close(g, a + b, atol=1e-6, rtol=1e-4)
+    assert all(b.abs().sum() > 0 for b in bc_only)
+
+
+def test_critic_receives_head_losses_and_no_actor_critic_gradient():
+    learner = make_learner()
+    batch = make_replay().sample(64, np.random.default_rng(2))
+    s = 1000
+    learner.compute_losses(batch, s)[0].backward()
+    last_w = learner.critic.layers[-1].weight.grad
+    v = learner.critic.value_dim
+    assert last_w[v].abs().sum() > 0  # classification head row
+    assert last_w[v + 1].abs().sum() > 0  # progress head row
+    # the head rows' gradient is exactly that of w_demo * (L_c + L_p)
+    w_demo, _ = learner.weights(s)
+    fresh = make_learner()
+    out = fresh.critic(fresh.normalize(batch.obs), batch.action)
+    heads = classification_loss(out.class_logit, batch.positive, batch.expert, 100.0)
+    heads = w_demo * (heads + progress_loss(out.progress, batch.progress, batch.positive, 1000.0))
+    heads.backward()
+    ref = fresh.critic.layers[-1].weight.grad
+    torch.testing.assert_close(last_w[v:], ref[v:], atol=1e-6, rtol=1e-4)
+    # ablation switches really remove the head gradients
+    off = make_learner(use_classification=False, use_progress=False)
+    off.compute_losses(batch, s)[0].backward()
+    assert off.critic.layers[-1].weight.grad[v:].abs().sum() == 0
+
+
+@pytest.mark.parametrize("env_steps", [0, 300, 5000])
+def test_update_matches_plain_reference(env_steps):
+    learner = make_learner()
+    naive = NaiveLearner(learner)
+    rb, rng = make_replay(), np.random.default_rng(3)
+    for _ in range(12):  # crosses a target copy (period 10)
+        batch = rb.sample(64, rng)
+        learner.update(batch, env_steps)
+        naive.update(batch, env_steps)
+    pairs = [(learner.actor, naive.actor), (learner.critic, naive.critic),
+             (learner.target_critic, naive.target_critic)]  # fmt: skip
+    for mine, ref in pairs:
+        for p, q in zip(mine.parameters(), ref.parameters(), strict=True):
+            torch.testing.assert_close(p, q, atol=2e-5, rtol=1e-4)
+
+
+def test_targets_copied_every_period():
+    learner = make_learner(target_update_period=3)
+    rb, rng = make_replay(), np.random.default_rng(4)
+    w0 = learner.target_critic.layers[0].weight.clone()
+    for _ in range(2):
+        learner.update(rb.sample(64, rng), 100)
+    torch.testing.assert_close(learner.target_critic.layers[0].weight, w0)
+    learner.update(rb.sample(64, rng), 100)
+    torch.testing.assert_close(
+        learner.target_critic.layers[0].weight, learner.critic.layers[0].weight
+    )
+    torch.testing.assert_close(
+        learner.target_actor.layers[0].weight, learner.actor.layers[0].weight
+    )
+
+
+def test_pretraining_on_demos_fits_demo_actions():
+    learner = make_learner()
+    rb, rng = make_replay(expert=1.0), np.random.default_rng(5)
+    # demo actions a deterministic function of the observation, so they can be cloned
+    n = len(rb)
+    rb.field("action")[:] = np.tanh(rb.field("obs")[:, :ACT])
+    rb.field("positive")[:] = 1.0
+    assert len(rb) == n
+    first = learner.update(rb.sample(64, rng), 0)[3].item()
+    for _ in range(300):
+        last = learner.update(rb.sample(64, rng), 0)[3].item()
+    assert last < 0.7 * first
+
+
+def test_plain_td_and_bc_only_variants_update():
+    for changes in ({"distributional": False}, {"bc_only": True}):
+        learner = make_learner(**changes)
+        c0 = [p.clone() for p in learner.critic.parameters()]
+        vec = learner.update(make_replay().sample(64, np.random.default_rng(6)), 1000)
+        assert torch.isfinite(vec).all()
+        moved = any((p != q).any() for p, q in zip(learner.critic.parameters(), c0, strict=True))
+        assert moved != changes.get("bc_only", False)
+
+
+def test_bfloat16_update_is_close_to_float32():
+    a = make_learner()
+    b = make_learner(precision="bfloat16")
+    batch = make_replay().sample(64, np.random.default_rng(7))
+    va, vb = a.update(batch, 1000), b.update(batch, 1000)
+    assert torch.isfinite(vb).all()
+    torch.testing.assert_close(va, vb, atol=0.05, rtol=0.05)
