@@ -1,0 +1,188 @@
+"""Training loop: learning from demos, resume, variants, metrics and bad input."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from edriad_agent import VARIANTS, DemoEpisode, Trainer, evaluate, fast, with_variant
+from edriad_agent.checkpoint import load_checkpoint
+from edriad_agent.metrics import EPISODE_FIELDS, read_csv
+
+from .point_env import make_env, scripted_demos
+
+
+def cfg(**changes):
+    return fast().replace(progress_bar=False, **changes)
+
+
+def test_demos_beat_no_demos_on_sparse_task():
+    """With 8 positive + 4 negative scripted demos the agent solves the sparse point task within
+    1000 env steps; the same agent without demos does not."""
+    config = cfg(total_env_steps=1000)
+    with_demos = Trainer(make_env(), config, scripted_demos())
+    res = with_demos.train()
+    without = Trainer(make_env(), config, None).train()
+    assert res.success_rate >= 0.8, res.success_rate
+    assert without.success_rate <= 0.3, without.success_rate
+    assert res.success_rate - without.success_rate >= 0.5
+    assert evaluate(with_demos.policy, make_env(), episodes=10).success_rate >= 0.7
+
+
+def _weights(trainer: Trainer) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in trainer.learner.actor.parameters()] + [
+        p.detach().clone() for p in trainer.learner.critic.parameters()
+    ]
+
+
+class Killed(Exception):
+    pass
+
+
+def test_resume_matches_uninterrupted_run(tmp_path):
+    config = cfg(total_env_steps=150, checkpoint_every_episodes=2, pretrain_updates=20)
+    demos = scripted_demos(3, 1)
+    full = Trainer(make_env(), config, demos, tmp_path / "full")
+    full.train()
+
+    def kill_after_3(trainer, row):
+        if trainer.episodes == 3:  # checkpoint was written after episode 2
+            raise Killed
+
+    killed = Trainer(make_env(), config, demos, tmp_path / "killed")
+    with pytest.raises(Killed):
+        killed.train(on_episode_end=kill_after_3)
+    assert load_checkpoint(tmp_path / "killed")["episodes"] == 2
+    resumed = Trainer(make_env(), config, None, tmp_path / "killed", resume=True)
+    resumed.train()
+    for a, b in zip(_weights(full), _weights(resumed), strict=True):
+        torch.testing.assert_close(a, b, atol=0, rtol=0)
+    rows_full = read_csv(tmp_path / "full" / "metrics.csv")
+    rows_resumed = read_csv(tmp_path / "killed" / "metrics.csv")
+    assert rows_full == rows_resumed
+    assert list(rows_full[0]) == list(EPISODE_FIELDS)
+
+
+def test_checkpoint_from_other_config_refused_and_untouched(tmp_path):
+    config = cfg(total_env_steps=40, pretrain_updates=5)
+    Trainer(make_env(), config, scripted_demos(2, 0), tmp_path).train()
+    before = (tmp_path / "checkpoint.pt").read_bytes()
+    csv_before = (tmp_path / "metrics.csv").read_bytes()
+    with pytest.raises(ValueError, match="another config.*critic_lr"):
+        Trainer(make_env(), config.replace(critic_lr=0.5), None, tmp_path, resume=True)
+    with pytest.raises(FileExistsError, match="nothing was overwritten"):
+        Trainer(make_env(), config, scripted_demos(2, 0), tmp_path)
+    assert (tmp_path / "checkpoint.pt").read_bytes() == before
+    assert (tmp_path / "metrics.csv").read_bytes() == csv_before
+    # a longer run length is allowed on resume
+    res = Trainer(make_env(), config.replace(total_env_steps=70), None, tmp_path, resume=True)
+    assert res.train().env_steps == 70
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_every_variant_runs(variant):
+    config = with_variant(cfg(total_env_steps=40, pretrain_updates=10), variant)
+    trainer = Trainer(make_env(), config, scripted_demos(2, 2))
+    if not config.use_negative_demos:
+        assert trainer.num_demo_transitions == sum(d.length for d in scripted_demos(2, 0))
+    trainer.pretrain()
+    assert trainer.learner.num_updates == (10 if config.use_pretraining else 0)
+    critic0 = [p.clone() for p in trainer.learner.critic.parameters()]
+    result = trainer.train()
+    assert result.env_steps == 40
+    row = result.rows[-1]
+    assert all(np.isfinite(v) for v in row.values())
+    if variant == "bc_only":
+        assert all(
+            (a == b).all()
+            for a, b in zip(critic0, trainer.learner.critic.parameters(), strict=True)
+        )
+        assert row["losses/critic_td"] == 0 and row["losses/bc"] > 0
+    if variant == "baseline":
+        assert row["losses/bc"] == row["losses/classification"] == row["losses/progress"] == 0
+
+
+def test_metrics_csv_and_tensorboard(tmp_path):
+    config = cfg(total_env_steps=60, pretrain_updates=5, tensorboard=True)
+    Trainer(make_env(), config, scripted_demos(2, 1), tmp_path).train()
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert rows[-1]["env_steps"] == 60
+    assert 0 <= rows[-1]["charts/success_rate"] <= 1
+    assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_success_tracker_window():
+    from edriad_agent.metrics import SuccessTracker
+
+    t = SuccessTracker(500)
+    t.end_episode(100, True)
+    t.end_episode(400, False)
+    assert t.success_rate == 0.5
+    t.end_episode(650, False)  # the episode ending at step 100 left the window
+    assert t.success_rate == 0.0
+    for r in (0, 1, 1, 0):
+        t.add_step(r)
+    assert t.reward_per_step == 0.5
+
+
+# --- bad input --------------------------------------------------------------------------------
+
+
+class _DictObsEnv(gym.Env):
+    observation_space = gym.spaces.Dict({"state": gym.spaces.Box(-1, 1, (2,))})
+    action_space = gym.spaces.Box(-1, 1, (2,))
+
+
+class _DiscreteActEnv(gym.Env):
+    observation_space = gym.spaces.Box(-1, 1, (2,))
+    action_space = gym.spaces.Discrete(3)
+
+
+class _NanEnv(gym.Wrapper):
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        return np.full_like(obs, np.nan), r, term, trunc, info
+
+
+def test_rejects_dict_and_discrete_spaces():
+    with pytest.raises(TypeError, match="Box observation space.*Dict"):
+        Trainer(_DictObsEnv(), cfg())
+    with pytest.raises(TypeError, match="Box action space.*Discrete"):
+        Trainer(_DiscreteActEnv(), cfg())
+
+
+def test_rejects_mismatched_demos():
+    demo = scripted_demos(1, 0)[0]
+    bad = DemoEpisode(
+        np.zeros((demo.length + 1, 3)), demo.actions, demo.rewards, demo.terminations,
+        demo.truncations, True,
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="observation dim 3 != env's 2"):
+        Trainer(make_env(), cfg(), [bad])
+    with pytest.raises(ValueError, match=r"shape \(T\+1, obs_dim\)"):
+        DemoEpisode(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(3), np.zeros(3), np.zeros(3), True)
+    with pytest.raises(ValueError, match="NaN"):
+        DemoEpisode(np.full((2, 2), np.nan), np.zeros((1, 2)), [0], [0], [0], True)
+
+
+def test_rejects_nan_observation_from_env(tmp_path):
+    trainer = Trainer(_NanEnv(make_env()), cfg(pretrain_updates=0), None, tmp_path)
+    with pytest.raises(ValueError, match="NaN"):
+        trainer.train()
+    assert not (tmp_path / "checkpoint.pt").exists()
+
+
+def test_demo_progress_contract():
+    demo = scripted_demos(1, 1)
+    pos, neg = demo
+    t = pos.length
+    np.testing.assert_allclose(pos.chi(), np.arange(1, t + 1) / t)
+    assert pos.chi()[-1] == 1.0
+    np.testing.assert_array_equal(neg.chi(), np.zeros(neg.length))
+    trainer = Trainer(make_env(), cfg(), demo)
+    rb = trainer.replay
+    assert rb.field("expert").sum() == len(rb) == pos.length + neg.length
+    assert rb.field("positive").sum() == pos.length
+    np.testing.assert_allclose(rb.field("progress")[:t], pos.chi())
