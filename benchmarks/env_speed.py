@@ -67,6 +67,7 @@ def main() -> None:
     results = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         "measured on 1 core (affinity), software rendering (EGL/Mesa)",
+        "load_average_1min_before": round(os.getloadavg()[0], 2),
         "mujoco": mujoco.__version__,
         "insertion_envs": insertion_envs.__version__,
         "envs": {},
