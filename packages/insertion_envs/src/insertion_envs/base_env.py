@@ -5,6 +5,7 @@ safety termination. Peg and clip tasks are small subclasses that fill in the hoo
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cache
 from typing import Any
 
@@ -43,6 +44,8 @@ class InsertionEnv(gym.Env, EzPickle):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
+    #: Scene layout of the task (its ``timestep`` is replaced by the constructor argument).
+    scene = SceneConfig()
 
     def __init__(
         self,
@@ -83,7 +86,7 @@ class InsertionEnv(gym.Env, EzPickle):
         self.max_tilt = float(max_tilt)
         self.render_mode = render_mode
 
-        self.scene_config = SceneConfig(timestep=timestep)
+        self.scene_config = dataclasses.replace(self.scene, timestep=timestep)
         self.model = _compiled_model(type(self), self.scene_config)
         self.data = mujoco.MjData(self.model)
         self.pan_tilt: PanTilt = self.scene_config.pan_tilt
@@ -116,6 +119,12 @@ class InsertionEnv(gym.Env, EzPickle):
         self._last_obs: dict[str, np.ndarray] | None = None
 
     # methods to override ----------------------------------------------------------------------
+
+    @classmethod
+    def _add_plug(cls, spec: mujoco.MjSpec, body: mujoco.MjsBody) -> None:
+        """Fill the held part's body (frame on the flange axis, z outwards); add the sites
+        ``plug_tip`` and ``plug_touch_zone`` (see ``plugs.py``)."""
+        raise NotImplementedError
 
     @classmethod
     def _add_socket(cls, body: mujoco.MjsBody) -> None:
@@ -330,7 +339,7 @@ def _angle_from_down(axis: np.ndarray) -> float:
 @cache
 def _compiled_model(env_class: type[InsertionEnv], config: SceneConfig) -> mujoco.MjModel:
     """Compiled once per task and configuration; envs share it (it is never modified)."""
-    return build_model(env_class._add_socket, config)
+    return build_model(env_class._add_plug, env_class._add_socket, config)
 
 
 @cache

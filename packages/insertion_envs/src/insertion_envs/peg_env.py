@@ -8,8 +8,10 @@ import mujoco
 import numpy as np
 
 from insertion_envs.base_env import InsertionEnv
+from insertion_envs.plugs import RoundPlug, add_round_plug
 from insertion_envs.sockets import RoundHole, add_round_hole
 
+PLUG = RoundPlug()
 HOLE = RoundHole()
 #: Depth (m) of the plug tip below the opening, inside the bore, that counts as inserted.
 SUCCESS_DEPTH = 0.015
@@ -71,6 +73,10 @@ class PegInsertEnv(InsertionEnv):
     ## Version History
     - v0: initial release.
     """
+
+    @classmethod
+    def _add_plug(cls, spec: mujoco.MjSpec, body: mujoco.MjsBody) -> None:
+        add_round_plug(spec, body, PLUG)
 
     @classmethod
     def _add_socket(cls, body: mujoco.MjsBody) -> None:

@@ -55,34 +55,19 @@ class PanTilt:
 
 
 @dataclass(frozen=True)
-class Plug:
-    """A round plug held along the hand's axis. ``start`` is its distance from the arm's last
-    link frame (the flange) and ``length`` how far it reaches from there."""
-
-    radius: float = 0.005
-    start: float = 0.20
-    length: float = 0.11
-    chamfer: float = 0.001  # 45-degree chamfer on the tip edge, as machined plugs have
-    rgba: tuple[float, float, float, float] = (0.75, 0.75, 0.8, 1.0)
-
-    @property
-    def tip_offset(self) -> float:
-        return self.start + self.length
-
-
-@dataclass(frozen=True)
 class WristCamera:
     """Camera on the hand, beside the plug, looking down along it at the tip and beyond."""
 
     position: tuple[float, float, float] = (0.075, 0.0, 0.13)  # flange frame
-    look_at_below_tip: float = 0.06
+    look_at: float = 0.37  # distance along the flange axis: 6 cm beyond the plug tip
     fovy: float = 60.0
     resolution: int = 128
 
 
 @dataclass(frozen=True)
 class SceneConfig:
-    plug: Plug = field(default_factory=Plug)
+    plug_mount: float = 0.20  # distance of the held part's frame from the flange (m)
+    finger_opening: float = 0.005  # each finger's stand-off from closed: rests on the part
     pan_tilt: PanTilt = field(default_factory=PanTilt)
     camera: WristCamera = field(default_factory=WristCamera)
     timestep: float = 0.001
@@ -154,52 +139,18 @@ def _add_world(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     )
 
 
-def _add_plug_and_camera(spec: mujoco.MjSpec, config: SceneConfig) -> None:
-    plug, cam = config.plug, config.camera
+def _add_plug_and_camera(spec: mujoco.MjSpec, config: SceneConfig, add_plug) -> None:
     flange = spec.body(HAND_BODY)
-    body = flange.add_body(name="plug", pos=[0.0, 0.0, plug.start])
-    shaft = plug.length - plug.chamfer
-    angles = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
-    rim = np.column_stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)])
-    tip_radius = plug.radius - plug.chamfer
-    vertices = np.vstack([rim * plug.radius, rim * tip_radius + [0.0, 0.0, plug.chamfer]])
-    spec.add_mesh(name="plug_tip", uservert=vertices.flatten().tolist())
-    shaft_geom = body.add_geom(
-        name="plug",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        fromto=[0, 0, 0, 0, 0, shaft],
-        size=[plug.radius, 0, 0],
-        mass=0.05,
-    )
-    tip_geom = body.add_geom(
-        name="plug_tip",
-        type=mujoco.mjtGeom.mjGEOM_MESH,
-        meshname="plug_tip",
-        pos=[0.0, 0.0, shaft],
-        mass=0.001,
-    )
-    for geom in (shaft_geom, tip_geom):
-        geom.rgba = plug.rgba
-        geom.group = GROUP_SHARED
-        geom.contype, geom.conaffinity = PLUG_BIT, FIXTURE_BIT
-        geom.friction = (0.5, 0.005, 0.0001)
-        geom.margin = 0.0
+    body = flange.add_body(name="plug", pos=[0.0, 0.0, config.plug_mount])
     body.gravcomp = 1.0
-    body.add_site(name="plug_tip", pos=[0.0, 0.0, plug.length], size=[0.002, 0, 0])
-    # Touch sensor: sum of contact normal forces on the plug (for tests and diagnostics).
-    zone = body.add_site(
-        name="plug_touch_zone",
-        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=[0, 0, 0, 0, 0, plug.length],
-        size=[plug.radius + 0.002, 0, 0],
-        rgba=[0, 0, 0, 0],
-    )
-    zone.group = 5
+    add_plug(spec, body)
+    # Touch sensor: sum of contact normal forces on the held part (tests and diagnostics).
     touch = spec.add_sensor(name="plug_touch", type=mujoco.mjtSensor.mjSENS_TOUCH)
     touch.objtype = mujoco.mjtObj.mjOBJ_SITE
     touch.objname = "plug_touch_zone"
+    cam = config.camera
     eye = np.array(cam.position)
-    target = np.array([0.0, 0.0, plug.tip_offset + cam.look_at_below_tip])
+    target = np.array([0.0, 0.0, cam.look_at])
     flange.add_camera(
         name="wrist",
         pos=eye,
@@ -237,17 +188,18 @@ def _add_pan_tilt(spec: mujoco.MjSpec, config: SceneConfig, add_socket) -> None:
     add_socket(mount)
 
 
-def build_model(add_socket, config: SceneConfig | None = None) -> mujoco.MjModel:
-    """Compile the scene; ``add_socket(body)`` adds the socket geoms to the mocap mount, whose
-    frame is the socket opening."""
+def build_model(add_plug, add_socket, config: SceneConfig | None = None) -> mujoco.MjModel:
+    """Compile the scene. ``add_plug(spec, body)`` fills the held part's body on the flange
+    (see ``plugs.py``); ``add_socket(body)`` adds the socket geoms to the pan-tilt unit's mount,
+    whose frame is the socket opening (see ``sockets.py``)."""
     config = config or SceneConfig()
     spec = mujoco.MjSpec()
     spec.modelname = "insertion"
     _add_world(spec, config)
-    robot = panda_spec(finger_opening=config.plug.radius)
+    robot = panda_spec(finger_opening=config.finger_opening)
     robot.option.timestep = config.timestep
     spec.worldbody.add_frame().attach_body(robot.body("link0"), "panda/", "")
     add_velocity_servo(spec)
-    _add_plug_and_camera(spec, config)
+    _add_plug_and_camera(spec, config, add_plug)
     _add_pan_tilt(spec, config, add_socket)
     return spec.compile()
