@@ -46,7 +46,7 @@ class PointGoalEnv(gym.Env):
 
 def register() -> str:
     if ENV_ID not in gym.registry:
-        gym.register(ENV_ID, entry_point=PointGoalEnv, max_episode_steps=MAX_STEPS)
+        gym.register(ENV_ID, entry_point=f"{__name__}:PointGoalEnv", max_episode_steps=MAX_STEPS)
     return ENV_ID
 
 

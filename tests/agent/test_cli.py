@@ -1,0 +1,38 @@
+"""The ``edriad`` command line on a Gymnasium built-in env."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from edriad_agent.cli import main
+
+
+def test_train_resume_and_eval_on_pendulum(tmp_path, capsys):
+    out = tmp_path / "run"
+    common = ["--env", "Pendulum-v1", "--preset", "fast", "--out", str(out), "--no-progress-bar"]
+    assert main(["train", *common, "--total-env-steps", "200", "--updates-per-step", "1"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["env_steps"] == 200 and summary["updates"] == 200
+    # continue the same run for one more episode
+    args = ["train", *common, "--total-env-steps", "400", "--updates-per-step", "1", "--resume"]
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["env_steps"] == 400 and summary["episodes"] == 2
+    # another config refuses to resume
+    with pytest.raises(ValueError, match="another config"):
+        main(["train", *common, "--total-env-steps", "600", "--resume", "--critic-lr", "0.1"])
+    assert main(["eval", "--checkpoint", str(out), "--episodes", "2"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert len(result["returns"]) == 2
+
+
+def test_help_and_bad_commands(capsys):
+    assert main([]) == 2
+    assert main(["frobnicate"]) == 2
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    assert "--actor-lr" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="unknown variant"):
+        main(["train", "--env", "Pendulum-v1", "--variant", "nope"])
