@@ -1,0 +1,117 @@
+"""Collecting scripted demonstrations: N positive and M negative episodes into one dataset.
+
+Positive episodes come from :class:`~insertion_envs.demos.scripted.ScriptedInserter`; an attempt
+that fails is dropped and retried on a new episode (see :mod:`recording`), up to
+``max_attempts`` per requested episode. Negative episodes cycle through the task's failure
+strategies (:mod:`negatives`) so that each is represented about equally.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from typing import Any
+
+import gymnasium as gym
+import minari
+import numpy as np
+
+import insertion_envs  # noqa: F401  (registers the env ids)
+from insertion_envs.demos.negatives import strategies_for
+from insertion_envs.demos.recording import DemoRecorder, ImageCompression
+from insertion_envs.demos.scripted import ScriptedInserter
+
+
+def run_episode(env: gym.Env, demonstrator, recorder: DemoRecorder | None, seed: int) -> dict:
+    """Roll out one episode of ``demonstrator`` (reset after ``env.reset``), recording it."""
+    obs, info = env.reset(seed=seed)
+    demonstrator.reset()
+    if recorder is not None:
+        recorder.begin(obs, info)
+    steps, ever_inserted = 0, bool(info["inserted"])
+    while True:
+        action = demonstrator(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        ever_inserted |= bool(info["inserted"])
+        if recorder is not None:
+            recorder.step(action, obs, reward, terminated, truncated, info)
+        if terminated or truncated:
+            break
+    return {"success": bool(info["is_success"]), "steps": steps, "ever_inserted": ever_inserted}
+
+
+def collect_demos(
+    env_id: str = "PegInsertRandom-v0",
+    positive: int = 25,
+    negative: int = 25,
+    out: str | os.PathLike | None = None,
+    dataset_id: str | None = None,
+    seed: int = 0,
+    use_camera: bool = True,
+    image_compression: ImageCompression = "gzip",
+    max_attempts: int = 4,
+    progress: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
+) -> minari.MinariDataset:
+    """Collect ``positive`` + ``negative`` scripted demonstrations of ``env_id`` into a new
+    Minari dataset at ``out`` (or under ``$MINARI_DATASETS_PATH`` by ``dataset_id``).
+
+    The dataset metadata gains ``collection`` stats: attempts, dropped episodes, success rate
+    and mean steps of the positive demonstrator. Raises ``RuntimeError`` when too many
+    positive attempts fail (``max_attempts`` per requested positive).
+    """
+    from tqdm import tqdm
+
+    env = gym.make(env_id, use_camera=use_camera, **(env_kwargs or {}))
+    dataset_id = dataset_id or f"edriad/{env_id.split(':')[-1].lower()}-demos-v0"
+    recorder = DemoRecorder(env, out, dataset_id, image_compression)
+    rng = np.random.default_rng(seed)
+    unwrapped = env.unwrapped
+    inserter = ScriptedInserter(unwrapped, rng)
+    negatives = [cls(unwrapped, rng) for cls in strategies_for(env_id).values()]
+    bar = tqdm(total=positive + negative, desc=f"demos {env_id}", disable=not progress)
+    episode_seed = seed * 100_000
+    attempts, kept_steps, dropped = 0, [], Counter()
+    try:
+        while len(kept_steps) < positive:
+            if attempts >= max_attempts * max(positive, 1):
+                raise RuntimeError(
+                    f"only {len(kept_steps)} of {positive} positive demos after {attempts} "
+                    "attempts; the scripted inserter is failing on this env"
+                )
+            attempts += 1
+            result = run_episode(env, inserter, recorder, episode_seed)
+            episode_seed += 1
+            if recorder.finish(True, strategy=inserter.name, seed=episode_seed - 1) is None:
+                dropped["positive_failed"] += 1
+            else:
+                kept_steps.append(result["steps"])
+                bar.update()
+        kept_negative = 0
+        while kept_negative < negative:
+            demo = negatives[kept_negative % len(negatives)]
+            run_episode(env, demo, recorder, episode_seed)
+            episode_seed += 1
+            if recorder.finish(False, strategy=demo.name, seed=episode_seed - 1) is None:
+                dropped[f"negative_{demo.name}_inserted"] += 1
+                if sum(dropped.values()) > 10 * max(negative, 1):
+                    raise RuntimeError("negative demonstrators keep inserting")
+                continue
+            kept_negative += 1
+            bar.update()
+    finally:
+        bar.close()
+        env.close()
+    stats = {
+        "env_id": env_id,
+        "positive": positive,
+        "negative": negative,
+        "positive_attempts": attempts,
+        "positive_success_rate": positive / attempts if attempts else None,
+        "positive_mean_steps": float(np.mean(kept_steps)) if kept_steps else None,
+        "dropped": dict(dropped),
+        "seed": seed,
+    }
+    recorder.storage.update_metadata({"collection": stats})
+    return recorder.close()
