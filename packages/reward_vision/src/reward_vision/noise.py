@@ -29,6 +29,18 @@ def _check(x: torch.Tensor) -> None:
         raise TypeError(f"expected float images in [0, 1], got dtype {x.dtype}")
 
 
+def _gamma(x: torch.Tensor, gamma: torch.Tensor) -> torch.Tensor:
+    """x ** gamma for x >= 0 and gamma > 0, as exp(gamma * log x) (several times faster than
+    ``pow`` with a broadcast exponent on CPU; log 0 = -inf gives exp(-inf) = 0 = 0 ** gamma)."""
+    return torch.exp(torch.log(x.clamp_min(0.0)) * gamma)
+
+
+def _draw_log_normal(shape, log_std, generator, x) -> torch.Tensor:
+    return torch.exp(
+        torch.randn(shape, generator=generator, device=x.device, dtype=x.dtype) * log_std
+    )
+
+
 def luminance_gamma(
     x: torch.Tensor,
     generator: torch.Generator | None = None,
@@ -42,10 +54,8 @@ def luminance_gamma(
     """
     _check(x)
     if gamma is None:
-        gamma = torch.exp(
-            torch.randn(x.shape[0], generator=generator, device=x.device, dtype=x.dtype) * log_std
-        )
-    return x.clamp_min(0.0).pow(gamma.reshape(-1, 1, 1, 1))
+        gamma = _draw_log_normal((x.shape[0],), log_std, generator, x)
+    return _gamma(x, gamma.reshape(-1, 1, 1, 1))
 
 
 def colour_gamma(
@@ -61,11 +71,8 @@ def colour_gamma(
     """
     _check(x)
     if gamma is None:
-        gamma = torch.exp(
-            torch.randn(x.shape[0], 3, generator=generator, device=x.device, dtype=x.dtype)
-            * log_std
-        )
-    return x.clamp_min(0.0).pow(gamma.reshape(-1, 3, 1, 1))
+        gamma = _draw_log_normal((x.shape[0], 3), log_std, generator, x)
+    return _gamma(x, gamma.reshape(-1, 3, 1, 1))
 
 
 def pixel_noise(
@@ -88,5 +95,12 @@ def pixel_noise(
 
 
 def image_noise(x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-    """The paper's noise operator nu: luminance gamma, then colour gamma, then pixel noise."""
-    return pixel_noise(colour_gamma(luminance_gamma(x, generator), generator), generator)
+    """The paper's noise operator nu: luminance gamma, then colour gamma, then pixel noise.
+
+    The two gamma transforms are applied as one, x ** (g_lum * g_colour), which equals
+    colour_gamma(luminance_gamma(x)) with the same draws (and costs one transform, not two).
+    """
+    _check(x)
+    g_lum = _draw_log_normal((x.shape[0], 1), LUMINANCE_LOG_STD, generator, x)
+    g_col = _draw_log_normal((x.shape[0], 3), COLOUR_LOG_STD, generator, x)
+    return pixel_noise(_gamma(x, (g_lum * g_col).reshape(-1, 3, 1, 1)), generator)
