@@ -32,13 +32,13 @@ from .ensemble import Prediction, RewardEnsemble
 
 
 def _as_ensemble(model: str | Path | RewardEnsemble) -> RewardEnsemble:
-    return model if isinstance(model, RewardEnsemble) else RewardEnsemble.load(model)
+    return RewardEnsemble.load(model) if isinstance(model, str | Path) else model
 
 
 def _check_dict_space(
     space: gym.Space, state_key: str, image_key: str, ensemble: RewardEnsemble
 ) -> spaces.Box:
-    if not isinstance(space, spaces.Dict) or state_key not in space or image_key not in space:
+    if not isinstance(space, spaces.Dict) or not {state_key, image_key} <= set(space.spaces):
         raise ValueError(
             f"VisualRewardWrapper needs a Dict observation space with {state_key!r} and "
             f"{image_key!r}, got {space}"
