@@ -1,0 +1,75 @@
+"""Benchmark: collect 25 + 25 peg demonstrations with images; time, size on disk, demo stats.
+
+Also measures the scripted positive demonstrator's success rate and mean time to insert on
+every peg variant (state only, 60 episodes each). Writes benchmarks/results/demo_collection.json.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import insertion_envs  # noqa: F401
+from insertion_envs.demos.collect import collect_demos, run_episode
+from insertion_envs.demos.recording import dataset_size_bytes
+from insertion_envs.demos.scripted import ScriptedInserter
+from insertion_envs.registration import ENV_IDS
+
+RESULTS = Path(__file__).resolve().parent / "results" / "demo_collection.json"
+
+
+def demonstrator_stats(env_id: str, episodes: int = 60) -> dict:
+    env = gym.make(env_id, use_camera=False)
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(0))
+    runs = [run_episode(env, demo, None, seed=10_000 + i) for i in range(episodes)]
+    env.close()
+    steps = [r["steps"] for r in runs if r["success"]]
+    return {
+        "episodes": episodes,
+        "success_rate": float(np.mean([r["success"] for r in runs])),
+        "mean_steps_to_insert": float(np.mean(steps)),
+        "mean_seconds_to_insert": float(np.mean(steps)) * 0.2,
+    }
+
+
+def main() -> int:
+    results: dict = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+        "python": sys.version,
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ.setdefault("MINARI_DATASETS_PATH", str(Path(tmp) / "minari"))
+        for compression in ("gzip", "jpeg"):
+            out = Path(tmp) / f"peg-{compression}"
+            start = time.perf_counter()
+            demos = collect_demos("PegInsertRandom-v0", 25, 25, out=out, progress=False,
+                                  image_compression=compression)  # fmt: skip
+            seconds = time.perf_counter() - start
+            results[f"collect_25_25_images_{compression}"] = {
+                "seconds": round(seconds, 2),
+                "episodes": demos.total_episodes,
+                "steps": demos.total_steps,
+                "size_bytes": dataset_size_bytes(out),
+                "size_mb": round(dataset_size_bytes(out) / 1e6, 2),
+                "collection": demos.storage.metadata.get("collection"),
+            }
+            print(compression, results[f"collect_25_25_images_{compression}"], flush=True)
+    frames = results["collect_25_25_images_gzip"]["steps"] + 50
+    results["raw_image_bytes"] = frames * 128 * 128 * 3
+    results["demonstrator"] = {env_id: demonstrator_stats(env_id) for env_id in ENV_IDS}
+    print(json.dumps(results["demonstrator"], indent=1))
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

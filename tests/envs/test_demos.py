@@ -1,0 +1,223 @@
+"""Scripted demonstrators, recording to Minari, loading, the human session and the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import h5py
+import numpy as np
+import pytest
+
+import insertion_envs  # noqa: F401
+from insertion_envs.demos.cli import main as cli_main
+from insertion_envs.demos.collect import collect_demos, run_episode
+from insertion_envs.demos.human import RecordingSession
+from insertion_envs.demos.negatives import strategies_for
+from insertion_envs.demos.recording import (
+    INFO_KEYS,
+    DemoDatasetError,
+    DemoRecorder,
+    episode_labels,
+    load_demos,
+)
+from insertion_envs.demos.scripted import ScriptedInserter
+from insertion_envs.registration import ENV_IDS
+
+#: Documented (README) success rate of the scripted positive demonstrator is ~70 % on every
+#: peg variant (measured over 60 episodes each); the tests allow for sampling noise.
+FAST_EPISODES, FAST_MIN_SUCCESSES = 6, 2
+SLOW_EPISODES, SLOW_MIN_RATE = 40, 0.55
+
+
+@pytest.fixture(autouse=True)
+def _minari_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+
+
+def _positive_runs(env_id: str, episodes: int) -> list[dict]:
+    env = gym.make(env_id, use_camera=False)
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(7))
+    runs = [run_episode(env, demo, None, seed=1000 + i) for i in range(episodes)]
+    env.close()
+    return runs
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_positive_demonstrator_succeeds(env_id):
+    runs = _positive_runs(env_id, FAST_EPISODES)
+    assert sum(r["success"] for r in runs) >= FAST_MIN_SUCCESSES
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_positive_demonstrator_rate(env_id):
+    runs = _positive_runs(env_id, SLOW_EPISODES)
+    assert np.mean([r["success"] for r in runs]) >= SLOW_MIN_RATE
+
+
+def _check_negatives(env_id: str, episodes: int) -> None:
+    env = gym.make(env_id, use_camera=False)
+    for name, cls in strategies_for(env_id).items():
+        demo = cls(env.unwrapped, np.random.default_rng(3))
+        for i in range(episodes):
+            run = run_episode(env, demo, None, seed=2000 + i)
+            assert not run["ever_inserted"], (name, i)
+    env.close()
+
+
+def test_negative_demonstrators_never_insert():
+    _check_negatives("PegInsertRandom-v0", episodes=2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_negative_demonstrators_never_insert_many(env_id):
+    _check_negatives(env_id, episodes=10)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A small dataset with images, and the raw episodes it was written from."""
+    out = tmp_path_factory.mktemp("demos") / "peg"
+    env = gym.make("PegInsertFixed-v0")
+    recorder = DemoRecorder(env, out, "test/peg-v0")
+    rng = np.random.default_rng(0)
+    raw, seed = [], 0
+    stop_short = strategies_for("PegInsert")["stop_short"]
+    plan = ((ScriptedInserter(env.unwrapped, rng), True), (stop_short(env.unwrapped, rng), False))
+    for demo, want in plan:
+        while True:
+            obs, info = env.reset(seed=seed)
+            seed += 1
+            demo.reset()
+            recorder.begin(obs, info)
+            images, inserted = [obs["image"]], [info["inserted"]]
+            while True:
+                action = demo(obs)
+                obs, reward, term, trunc, info = env.step(action)
+                recorder.step(action, obs, reward, term, trunc, info)
+                images.append(obs["image"])
+                inserted.append(info["inserted"])
+                if term or trunc:
+                    break
+            if recorder.finish(want, strategy=demo.name) is not None:
+                raw.append({"images": np.stack(images), "inserted": np.array(inserted)})
+                break
+    recorder.close()
+    env.close()
+    return out, raw
+
+
+def test_dataset_round_trips_with_images_labels_and_progress(recorded):
+    out, raw = recorded
+    demos = load_demos(out)
+    assert demos.total_episodes == 2
+    np.testing.assert_array_equal(episode_labels(demos), [True, False])
+    for episode, expected in zip(demos.iterate_episodes(), raw, strict=True):
+        steps = len(episode)
+        assert episode.observations["state"].shape == (steps + 1, 24)
+        assert episode.observations["image"].shape == (steps + 1, 128, 128, 3)
+        assert episode.observations["image"].dtype == np.uint8
+        np.testing.assert_array_equal(episode.observations["image"], expected["images"])  # lossless
+        assert episode.actions.shape == (steps, 7)
+        for key in INFO_KEYS:
+            assert key in episode.infos
+        infos = episode.infos
+        np.testing.assert_array_equal(infos["inserted"], expected["inserted"])
+        assert len(infos["socket_pose"]["pan"]) == len(infos["socket_pose"]["tilt"]) == steps + 1
+        positive = bool(infos["positive"][0])
+        assert np.all(infos["positive"] == positive)
+        if positive:
+            assert infos["inserted"][-1] and not infos["inserted"][0]
+            np.testing.assert_allclose(infos["progress"], np.arange(steps + 1) / steps)
+        else:
+            assert not infos["inserted"].any()
+            np.testing.assert_array_equal(infos["progress"], 0.0)
+
+
+def test_images_are_stored_compressed(recorded):
+    out, _ = recorded
+    with h5py.File(out / "data" / "main_data.hdf5", "r") as file:
+        images = file["episode_0/observations/image"]
+        assert images.compression == "gzip"
+        assert images.id.get_storage_size() < 0.5 * images.size  # well under raw bytes
+
+
+def test_truncated_dataset_is_reported(recorded, tmp_path):
+    out, _ = recorded
+    copy = tmp_path / "copy"
+    (copy / "data").mkdir(parents=True)
+    for name in ("metadata.json", "main_data.hdf5"):
+        (copy / "data" / name).write_bytes((out / "data" / name).read_bytes())
+    main = copy / "data" / "main_data.hdf5"
+    main.write_bytes(main.read_bytes()[: main.stat().st_size // 2])
+    with pytest.raises(DemoDatasetError, match="truncated or corrupt"):
+        load_demos(copy)
+
+
+def test_corrupt_or_missing_datasets_are_reported(recorded, tmp_path):
+    with pytest.raises(DemoDatasetError, match="no demonstration dataset"):
+        load_demos(tmp_path / "nothing-here")
+    broken = tmp_path / "broken" / "data"
+    broken.mkdir(parents=True)
+    (broken / "metadata.json").write_text("{not json")
+    with pytest.raises(DemoDatasetError, match="corrupt dataset metadata"):
+        load_demos(broken.parent)
+    out, _ = recorded
+    (broken / "metadata.json").write_text((out / "data" / "metadata.json").read_text())
+    (broken / "main_data.hdf5").write_bytes(b"\0" * 4096)
+    with pytest.raises(DemoDatasetError, match="HDF5"):
+        load_demos(broken.parent)
+
+
+def test_recording_session_state_machine(tmp_path):
+    env = gym.make("PegInsertFixed-v0", use_camera=False)
+    recorder = DemoRecorder(env, tmp_path / "human", "test/human-v0")
+    session = RecordingSession(env, recorder)
+    assert session.state == "idle"
+    session.step(np.zeros(6))  # ignored while idle
+    assert session.steps == 0
+    session.start()
+    for _ in range(3):
+        session.step(np.array([0.0, 0.0, -0.01, 0.0, 0.0, 0.0]))
+    assert "[recording] step 3" in session.feedback() and "not inserted" in session.feedback()
+    session.discard()
+    assert session.state == "idle" and session.discarded == 1
+    session.start()
+    session.step(np.zeros(6))
+    assert session.stop() is False  # not inserted: saved as a negative
+    assert session.saved == {"positive": 0, "negative": 1}
+    assert "saved as negative" in session.feedback()
+    session.command("start")
+    for _ in range(40):  # the time limit ends (and saves) the episode by itself
+        session.step(np.zeros(6))
+    assert session.state == "idle" and session.saved["negative"] == 2
+    demos = recorder.close()
+    assert demos.total_episodes == 2
+    assert bool(demos[1].truncations[-1]) and len(demos[1]) == 40
+    env.close()
+
+
+def test_collect_and_show_cli(tmp_path, capsys):
+    out = tmp_path / "cli"
+    args = ["collect", "--env", "PegInsertFixed-v0", "--positive", "1", "--negative", "1"]
+    assert cli_main([*args, "--out", str(out)]) == 0
+    assert "wrote 2 episodes" in capsys.readouterr().out
+    metadata = json.loads((out / "data" / "metadata.json").read_text())
+    assert metadata["collection"]["positive"] == 1
+    gif = tmp_path / "ep.gif"
+    assert cli_main(["show", str(out), "--episode", "0", "--out", str(gif)]) == 0
+    assert gif.stat().st_size > 0
+    assert cli_main(["show", str(tmp_path / "missing")]) == 1
+    assert cli_main([*args, "--out", str(out)]) == 1  # refuses to overwrite
+
+
+def test_collect_demos_by_id_loads_with_minari():
+    import minari
+
+    demos = collect_demos("PegInsertFixed-v0", 1, 1, dataset_id="test/byid-v0", use_camera=False,
+                          progress=False)  # fmt: skip
+    assert demos.total_episodes == 2
+    assert minari.load_dataset("test/byid-v0").total_episodes == 2
+    assert load_demos("test/byid-v0").total_episodes == 2
