@@ -41,6 +41,7 @@ class SquareSocketEnv(gym.Env):
         insert_radius: float = 2.5,
         terminate_on_success: bool = True,
         pixel_noise: float = 3.0,
+        socket_size: float = 0.4,
         render_mode: str | None = None,
     ) -> None:
         if state_dim < 4:
@@ -53,6 +54,7 @@ class SquareSocketEnv(gym.Env):
         self.insert_radius = insert_radius
         self.terminate_on_success = terminate_on_success
         self.pixel_noise = pixel_noise
+        self.socket_size = socket_size
         self.render_mode = render_mode
         self.observation_space = spaces.Dict(
             {
@@ -87,7 +89,7 @@ class SquareSocketEnv(gym.Env):
         if self.pixel_noise > 0:
             img += self.np_random.normal(0.0, self.pixel_noise, img.shape)
         sx, sy = self._plug_px + self.offset
-        r = s * 0.1
+        r = s * self.socket_size / 2
         cv2.rectangle(img, _pt(sx - r, sy - r), _pt(sx + r, sy + r), (170, 170, 175), -1)
         h = s * 0.04
         cv2.rectangle(img, _pt(sx - h, sy - h), _pt(sx + h, sy + h), (25, 25, 30), -1)
