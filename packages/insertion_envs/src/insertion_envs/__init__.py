@@ -17,10 +17,11 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
 from insertion_envs.base_env import InsertionEnv  # noqa: E402
+from insertion_envs.clip_env import ClipInsertEnv  # noqa: E402
 from insertion_envs.peg_env import PegInsertEnv  # noqa: E402
 from insertion_envs.registration import ENV_IDS, register_envs  # noqa: E402
 
-__all__ = ["ENV_IDS", "InsertionEnv", "PegInsertEnv", "register_envs"]
+__all__ = ["ENV_IDS", "ClipInsertEnv", "InsertionEnv", "PegInsertEnv", "register_envs"]
 __version__ = "0.1.0"
 
 register_envs()

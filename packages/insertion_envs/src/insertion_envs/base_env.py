@@ -46,6 +46,9 @@ class InsertionEnv(gym.Env, EzPickle):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
     #: Scene layout of the task (its ``timestep`` is replaced by the constructor argument).
     scene = SceneConfig()
+    #: Whether the held part fits its socket at any rotation about the insertion axis (a round
+    #: peg); if not (the clip), controllers turn it with the socket's x axis.
+    symmetric_about_axis = True
 
     def __init__(
         self,
@@ -101,7 +104,11 @@ class InsertionEnv(gym.Env, EzPickle):
         self._ee_site = m.site(END_EFFECTOR_SITE).id
         self._tip_site = m.site("plug_tip").id
         self._mocap = m.body("socket").mocapid[0]
-        self._touch = m.sensor("plug_touch").adr[0]
+        # Touch sensors on the held part: its body's zone, and one per moving sub-part (a touch
+        # sensor sees only its own body's contacts); the step's contact force is their sum.
+        self._touch = np.array(
+            [m.sensor_adr[i] for i in range(m.nsensor) if m.sensor(i).name.startswith("plug_touch")]
+        )
         self.home_qpos = _home_configuration(type(self), self.scene_config)
 
         self.action_space = spaces.Box(-MAX_JOINT_VELOCITY, MAX_JOINT_VELOCITY, (7,), np.float32)
@@ -176,7 +183,7 @@ class InsertionEnv(gym.Env, EzPickle):
             d.ctrl[:] = admittance_velocity(action, torque, self.compliance)
             mujoco.mj_step(m, d, self._physics_per_tick)
             self._max_torque = max(self._max_torque, float(np.abs(self.joint_torque()).max()))
-            self._max_force = max(self._max_force, float(d.sensordata[self._touch]))
+            self._max_force = max(self._max_force, float(d.sensordata[self._touch].sum()))
             if self._is_unstable():
                 unstable = True
                 break

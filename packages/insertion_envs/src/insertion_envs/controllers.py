@@ -15,10 +15,13 @@ from insertion_envs.base_env import MAX_JOINT_VELOCITY, START_ORIENTATION, Inser
 from insertion_envs.kinematics import damped_least_squares, orientation_error, site_jacobian
 
 
-def aligned_orientation(socket_axis: np.ndarray) -> np.ndarray:
-    """Flange orientation with the plug along ``-socket_axis``, turned as at the start."""
+def aligned_orientation(socket_axis: np.ndarray, socket_x: np.ndarray | None = None) -> np.ndarray:
+    """Flange orientation with the plug along ``-socket_axis``, turned as at the start; or, given
+    the socket's x axis (a part that is not round, such as the clip), turned with the socket
+    (the flange's x along the socket's x: the start orientation when the socket is not panned)."""
     z = -socket_axis / np.linalg.norm(socket_axis)
-    x = START_ORIENTATION[:, 0] - z * (START_ORIENTATION[:, 0] @ z)
+    reference = START_ORIENTATION[:, 0] if socket_x is None else np.asarray(socket_x)
+    x = reference - z * (reference @ z)
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
 
@@ -79,6 +82,11 @@ class PrivilegedInserter:
         insert_lead: during the descent the target runs this far (m) below the tip along the
             axis, so the plug goes in slowly (lead x gain m/s) while the lateral and
             orientation errors keep their full gain: it stays square to the bore (no jamming).
+        aim_roll: error (rad) of the believed orientation about the socket's x axis: 0 for a
+            perfect controller; for the clip it lowers one prong and raises the other.
+
+    Parts that are not round (``env.symmetric_about_axis`` false) are turned with the socket
+    about its axis; round ones keep the start orientation.
     """
 
     def __init__(
@@ -89,6 +97,7 @@ class PrivilegedInserter:
         depth: float = 0.022,
         align_tolerance: float = 0.0007,
         insert_lead: float = 0.002,
+        aim_roll: float = 0.0,
         **controller_kwargs,
     ):
         self.env = env
@@ -97,6 +106,7 @@ class PrivilegedInserter:
         self.approach_height, self.depth = approach_height, depth
         self.align_tolerance = align_tolerance
         self.insert_lead = insert_lead
+        self.aim_roll = float(aim_roll)
         self.descending = False
 
     def reset(self) -> None:
@@ -106,7 +116,10 @@ class PrivilegedInserter:
         opening, frame = self.env.socket_frame()
         axis = frame[:, 2]
         aim = opening + frame @ self.aim_offset
-        target_mat = aligned_orientation(axis)
+        keyed = not getattr(self.env, "symmetric_about_axis", True)
+        target_mat = aligned_orientation(axis, frame[:, 0] if keyed else None)
+        if self.aim_roll:
+            target_mat = _rotation(frame[:, 0], self.aim_roll) @ target_mat
         tip, _ = self.env.plug_tip()
         above = aim + self.approach_height * axis
         lateral = (tip - aim) - axis * ((tip - aim) @ axis)
@@ -116,3 +129,9 @@ class PrivilegedInserter:
             depth = min(-(tip - aim) @ axis + self.insert_lead, self.depth)
             return self.controller.action(aim - depth * axis, target_mat)
         return self.controller.action(above, target_mat)
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of ``angle`` (rad) about the unit vector ``axis`` (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k

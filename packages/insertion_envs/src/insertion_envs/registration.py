@@ -12,7 +12,10 @@ VARIANTS = {
     "LessRandom": {"pan_range": (-0.1, 0.1), "tilt_range": (-0.05, 0.05)},
     "Random": {"pan_range": (-0.2, 0.2), "tilt_range": (-0.05, 0.05)},
 }
-TASKS = {"PegInsert": "insertion_envs.peg_env:PegInsertEnv"}
+TASKS = {
+    "PegInsert": "insertion_envs.peg_env:PegInsertEnv",
+    "ClipInsert": "insertion_envs.clip_env:ClipInsertEnv",
+}
 ENV_IDS = tuple(f"{task}{variant}-v0" for task in TASKS for variant in VARIANTS)
 
 

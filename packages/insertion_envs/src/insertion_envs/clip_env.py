@@ -1,0 +1,139 @@
+"""Clip insertion: a clip with two compliant, barbed prongs snapped into two square holes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from insertion_envs.base_env import InsertionEnv
+from insertion_envs.clip_parts import PRONG_SIDES, Clip, ClipHousing, add_clip, add_clip_housing
+
+CLIP = Clip()
+HOUSING = ClipHousing()
+#: A barb counts as caught when its catch corner is at least this far (m) below the lip's
+#: underside and overlaps the lip by at least this much: it has snapped back under the ledge.
+CATCH_MARGIN = 0.0002
+
+
+class ClipInsertEnv(InsertionEnv):
+    """
+    ## Description
+    A Franka Panda holds a plastic clip about 5 cm above a housing on a pan-tilt unit. The clip
+    has two prongs, 28 mm apart, each 18 mm long with a barb at its tip; the housing has two
+    square holes whose outer edge carries a lip. Pushed in, each barb rides over its lip, which
+    bends the prong inwards, and snaps out under the lip (the catch). Both prongs must be seated.
+    The prongs bend on passive compliant hinges that no encoder reads, so the state of the clip
+    cannot be inferred from the arm's joints; the housing turns with the pan (up to 0.2 rad)
+    and the clip must be turned to match. This is the clip task of Vecerik et al. (2019), "A
+    Practical Approach to Insertion with Variable Socket Position Using Deep Reinforcement
+    Learning".
+
+    ## Action Space
+    ``Box(-0.1, 0.1, (7,), float32)``: joint velocities (rad/s) of the seven arm joints, held
+    for 0.2 s (5 Hz). Values outside the bounds are clipped; an action of the wrong shape or
+    with NaN/inf raises ``ValueError``. The velocities go through a 100 Hz admittance layer,
+    ``v = v_a - sigma * tau`` (``compliance`` = sigma), into a joint-velocity servo.
+
+    ## Observation Space
+    ``Dict``, as in the peg task:
+    - ``"state"``: ``Box(-inf, inf, (24,), float64)``: joint positions (7, rad), joint
+      velocities (7, rad/s), gravity-compensated joint torques (7, N m), end-effector
+      position (3, m, world frame). The prongs' flexion is not in it.
+    - ``"image"``: ``Box(0, 255, (128, 128, 3), uint8)``: RGB from the wrist camera, which sees
+      the prongs and the housing (absent with ``use_camera=False``).
+
+    ## Rewards
+    Sparse: 1.0 on the step that seats both prongs (ground truth), else 0.0.
+
+    ## Starting State
+    Joints at a pose with the point between the prong tips 5 cm above the nominal housing
+    opening and the clip vertical, plus uniform noise of +-``joint_noise`` rad per joint;
+    prongs straight. Housing pan and tilt uniform in ``pan_range`` and ``tilt_range`` (or
+    ``options={"socket_pose": {"pan": p, "tilt": t}}``).
+
+    ## Episode End
+    - Termination on success: both barbs past their lips and caught under them
+      (``info["terminated_by"] == "success"``).
+    - Termination for safety, as in the peg task: the point between the prong tips leaves the
+      workspace box (``"workspace"``), the clip tilts more than ``max_tilt`` from vertical
+      (``"orientation"``), or the physics becomes unstable (``"unstable"``).
+    - Truncation after 40 steps (8 s), by the ``TimeLimit`` of the registered ids.
+
+    ``info`` holds ``is_success``, ``inserted`` (both prongs seated), ``prongs_seated``
+    (``(left, right)``), ``prong_left_seated``, ``prong_right_seated``, ``prong_left_depth``
+    and ``prong_right_depth`` (m, each prong tip below the opening), ``prong_left_flex`` and
+    ``prong_right_flex`` (rad, positive = bent inwards; diagnostics, never observed),
+    ``terminated_by``, ``socket_pose`` (``pan``, ``tilt``, ``position`` of the housing's
+    frame: midway between the openings), ``insertion_depth`` (m, the point between the prong
+    tips below the opening), ``radial_offset`` (m, that point from the housing's axis),
+    ``max_joint_torque`` (N m) and ``max_contact_force`` (N, on the clip and its prongs).
+
+    ## Arguments
+    As the peg task: ``gym.make("ClipInsertRandom-v0", compliance=0.05, joint_noise=0.005,
+    use_camera=True, image_size=128, pan_range=(-0.2, 0.2), tilt_range=(-0.05, 0.05),
+    workspace_half_extent=(0.08, 0.08, 0.10), max_tilt=0.35, timestep=0.001,
+    render_mode=None)``. ``Fixed``: pan = tilt = 0; ``LessRandom``: pan +-0.1, tilt +-0.05;
+    ``Random``: pan +-0.2, tilt +-0.05 (rad).
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    symmetric_about_axis = False
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        m = self.model
+        self._catch_sites = {n: m.site(f"prong_{n}_catch").id for n in PRONG_SIDES}
+        self._prong_tips = {n: m.site(f"prong_{n}_tip").id for n in PRONG_SIDES}
+        self._flex_adr = {n: m.jnt_qposadr[m.joint(f"prong_{n}_flex").id] for n in PRONG_SIDES}
+
+    @classmethod
+    def _add_plug(cls, spec: mujoco.MjSpec, body: mujoco.MjsBody) -> None:
+        add_clip(spec, body, CLIP)
+
+    @classmethod
+    def _add_socket(cls, body: mujoco.MjsBody) -> None:
+        add_clip_housing(body, HOUSING)
+
+    def prong_seated(self, name: str) -> bool:
+        """Ground truth for one prong: its barb's catch corner under the lip of its own hole,
+        below the lip's underside and reaching out over the lip's edge, not past the floor."""
+        opening, frame = self.socket_frame()
+        x, y, z = frame.T @ (self.data.site_xpos[self._catch_sites[name]] - opening)
+        side = PRONG_SIDES[name]
+        outward = side * y - HOUSING.half_spacing
+        return bool(
+            -z >= HOUSING.lip_thickness + CATCH_MARGIN
+            and -z <= HOUSING.depth
+            and abs(x) <= HOUSING.half_x
+            and outward >= HOUSING.outer_edge + CATCH_MARGIN
+            and outward <= HOUSING.pocket
+        )
+
+    def prong_flex(self, name: str) -> float:
+        """Flexion of one prong (rad, positive = bent inwards, towards the other prong)."""
+        # The prong on the housing's +y side sits on the flange's -y: inwards is +y there, a
+        # negative rotation about the hinge's x axis.
+        return float(-PRONG_SIDES[name] * self.data.qpos[self._flex_adr[name]])
+
+    def _insertion_state(self) -> dict[str, Any]:
+        opening, frame = self.socket_frame()
+        tip, _ = self.plug_tip()
+        local = frame.T @ (tip - opening)
+        seated = tuple(self.prong_seated(n) for n in PRONG_SIDES)
+        state: dict[str, Any] = {
+            "is_success": all(seated),
+            "inserted": all(seated),
+            "prongs_seated": seated,
+            "insertion_depth": float(-local[2]),
+            "radial_offset": float(np.hypot(local[0], local[1])),
+        }
+        for name, is_seated in zip(PRONG_SIDES, seated, strict=True):
+            prong_tip = frame.T @ (self.data.site_xpos[self._prong_tips[name]] - opening)
+            state[f"prong_{name}_seated"] = is_seated
+            state[f"prong_{name}_depth"] = float(-prong_tip[2])
+            state[f"prong_{name}_flex"] = self.prong_flex(name)
+        return state
