@@ -31,6 +31,7 @@ RESUMABLE_FIELDS = frozenset(
         "tensorboard",
         "progress_bar",
         "torch_threads",
+        "tune_allocator",
     }
 )
 
@@ -130,6 +131,9 @@ class EDRIADConfig:
     """``float32``, or ``bfloat16``: learning updates under CPU autocast (faster with AMX)."""
     torch_threads: int = 0
     """Intra-op threads of torch; 0 = the number of CPU cores available to the process."""
+    tune_allocator: bool = True
+    """Raise glibc's mmap threshold (process-wide, Linux only) so the update's large temporary
+    buffers are reused from the heap instead of being mapped and page-faulted on every update."""
     checkpoint_every_episodes: int = 10
     """Write a checkpoint every this many episodes (and at the end); 0 = only at the end."""
     tensorboard: bool = True

@@ -9,7 +9,7 @@ One update on a batch, with S = environment steps so far (paper, Summary of loss
 
 Both losses use the parameters from before the update (as in DDPG/D4PG); the critic's weights get
 no gradient from L_AC and the actor none from L_critic. For speed the critic is evaluated once on
-the stacked batch [(s, a); (s, pi(s))] (see ``networks._SplitLinear``), both losses are
+the stacked batch [(s, a); (s, pi(s))] (``Critic.forward_pair``), both losses are
 backpropagated together in one backward pass, and fused Adam steps both networks. Targets are
 copied from the online networks every ``target_update_period`` updates.
 """
@@ -17,6 +17,7 @@ copied from the online networks every ``target_update_period`` updates.
 from __future__ import annotations
 
 import copy
+import ctypes
 import os
 from contextlib import nullcontext
 
@@ -55,6 +56,30 @@ def set_torch_threads(n: int) -> int:
     return n
 
 
+_ALLOCATOR_TUNED = False
+
+
+def tune_cpu_allocator() -> bool:
+    """Keep large freed blocks in glibc's heap (mmap threshold 256 MiB, no trimming below 1 GiB).
+
+    By default glibc serves blocks over ~128 KiB with mmap and unmaps them on free, so every
+    learning update would fault in its ~20 MB of activations and gradients again. Returns whether
+    the settings were applied (only on glibc).
+    """
+    global _ALLOCATOR_TUNED
+    if _ALLOCATOR_TUNED:
+        return True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        ok = libc.mallopt(m_mmap_threshold, 256 << 20) == 1
+        ok = ok and libc.mallopt(m_trim_threshold, 1 << 30) == 1
+    except (OSError, AttributeError):
+        return False
+    _ALLOCATOR_TUNED = ok
+    return ok
+
+
 def _adam(params, lr: float, config: EDRIADConfig) -> torch.optim.Adam:
     betas = (config.adam_beta1, config.adam_beta2)
     try:
@@ -76,6 +101,8 @@ class Learner:
     ):
         self.config = config
         self.obs_dim, self.act_dim = obs_dim, act_dim
+        if config.tune_allocator:
+            tune_cpu_allocator()
         self.actor = Actor(obs_dim, act_dim, config.actor_hidden)
         self.critic = Critic(
             obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional
@@ -147,12 +174,10 @@ class Learner:
                     target = batch.reward + discounts * next_out.value[:, 0].float()
 
             use_ac = w_ac != 0.0
-            critic_in = torch.cat([obs, batch.action], dim=1)
             if use_ac:
-                actor_in = torch.cat([obs, pi], dim=1)
-                out = self.critic.forward_split(torch.cat([critic_in, actor_in], dim=0), n)
+                out = self.critic.forward_pair(obs, batch.action, pi)
             else:  # ramp(S) = 0 (pretraining): L_AC has no gradient, skip its critic pass
-                out = self.critic.forward_split(critic_in, n)
+                out = self.critic(obs, batch.action)
             value = out.value.float()
             if c.distributional:
                 td = losses.distributional_td_loss(value[:n], target)

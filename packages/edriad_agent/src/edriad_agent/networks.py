@@ -59,6 +59,38 @@ class _SplitLinear(torch.autograd.Function):
         return grad_x, grad_w, grad_b, None
 
 
+class _SharedObsInput(torch.autograd.Function):
+    """The critic's first layer on ``[(s, a); (s, pi)]`` with the observation part computed once.
+
+    Weight gradients come from the ``(s, a)`` half only; the input gradient goes to ``pi`` only
+    (observations and replayed actions are data).
+    """
+
+    @staticmethod
+    @torch.amp.custom_fwd(device_type="cpu")
+    def forward(ctx, obs, action, pi, weight, bias):  # type: ignore[override]
+        n, d = obs.shape
+        w_obs, w_act = weight[:, :d], weight[:, d:]
+        base = torch.addmm(bias, obs, w_obs.t())
+        out = base.new_empty((2 * n, weight.shape[0]))
+        torch.addmm(base, action.to(base.dtype), w_act.t().to(base.dtype), out=out[:n])
+        torch.addmm(base, pi.to(base.dtype), w_act.t().to(base.dtype), out=out[n:])
+        ctx.save_for_backward(torch.cat([obs, action], dim=1), weight)
+        ctx.n, ctx.d = n, d
+        return out
+
+    @staticmethod
+    @torch.amp.custom_bwd(device_type="cpu")
+    def backward(ctx, grad):  # type: ignore[override]
+        x, weight = ctx.saved_tensors
+        n, d = ctx.n, ctx.d
+        g = grad[:n]
+        grad_w = g.t().mm(x)
+        grad_b = g.sum(0)
+        grad_pi = grad[n:].mm(weight[:, d:]) if ctx.needs_input_grad[2] else None
+        return None, None, grad_pi, grad_w, grad_b
+
+
 def _mlp(sizes: list[int]) -> nn.ModuleList:
     return nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True))
 
@@ -104,11 +136,17 @@ class Critic(nn.Module):
             h = F.relu(layer(h))
         return self._split(self.layers[-1](h))
 
-    def forward_split(self, inputs: Tensor, n: int) -> CriticOutput:
-        """Forward on stacked inputs; weight gradients come from the first ``n`` rows only."""
-        h = inputs
+    def forward_pair(self, obs: Tensor, action: Tensor, pi: Tensor) -> CriticOutput:
+        """Q on ``[(s, a); (s, pi(s))]`` (2B rows) in one pass per layer.
+
+        The critic's weights get gradient from the first B rows only (the critic losses); the
+        last B rows (L_AC) send gradient to ``pi`` only, the critic held fixed as in DDPG.
+        """
+        n = obs.shape[0]
+        first = self.layers[0]
+        h = F.relu(_SharedObsInput.apply(obs, action, pi, first.weight, first.bias))
         last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
+        for i, layer in enumerate(self.layers[1:], start=1):
             h = _SplitLinear.apply(h, layer.weight, layer.bias, n)
             if i < last:
                 h = F.relu(h)

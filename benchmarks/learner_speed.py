@@ -1,0 +1,209 @@
+"""Milliseconds per EDRIAD learning update at the paper's config, beside a plain reference.
+
+Paper config: batch 256, actor 600-400-7, critic 800-600-60-60 (+ heads), 32-d observations, all
+losses on (S = 1000: actor-critic ramp 1, demo weight exp(-2)). The reference below is the update
+written plainly: separate critic passes for L_critic and L_AC, ``autograd.grad`` per network,
+per-parameter Adam. Both start from identical weights and see identical batches; the final
+gradients, losses and final parameters must agree within float tolerance (see the end of
+``main``). Timing interleaves
+blocks of the two and reports medians (the machine may be shared).
+Writes benchmarks/results/learner_speed.json.
+
+    .venv/bin/python benchmarks/learner_speed.py [--blocks 15] [--per-block 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from edriad_agent import Learner, ReplayBuffer, paper
+from edriad_agent.learning import set_torch_threads
+
+OBS_DIM, ACT_DIM, ENV_STEPS = 32, 7, 1000
+RESULT = Path(__file__).resolve().parent / "results" / "learner_speed.json"
+
+
+class ReferenceLearner:
+    """The plain update: one step of L_critic and L_actor, written without any fusion."""
+
+    def __init__(self, learner: Learner):
+        c = self.config = learner.config
+        self.actor = copy.deepcopy(learner.actor)
+        self.critic = copy.deepcopy(learner.critic)
+        self.target_actor = copy.deepcopy(learner.target_actor)
+        self.target_critic = copy.deepcopy(learner.target_critic)
+        betas = (c.adam_beta1, c.adam_beta2)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), c.actor_lr, betas, foreach=False)
+        self.critic_opt = torch.optim.Adam(
+            self.critic.parameters(), c.critic_lr, betas, foreach=False
+        )
+        self.atoms = learner.atoms.clone()
+        self.offset, self.inv_scale = learner.obs_offset.clone(), learner.obs_inv_scale.clone()
+        self.num_updates = 0
+
+    def gradients(self, b, env_steps: int):
+        """(critic gradients, actor gradients, losses) of one update, without stepping."""
+        c = self.config
+        w_e = math.exp(-env_steps / c.lambda_e)
+        w_ac = min((env_steps / c.lambda_ac) ** 2, 1.0)
+        obs = (b.obs - self.offset) * self.inv_scale
+        next_obs = (b.next_obs - self.offset) * self.inv_scale
+        with torch.no_grad():
+            p = F.softmax(self.target_critic(next_obs, self.target_actor(next_obs)).value, -1)
+            tz = b.reward[:, None] + c.discount * (1 - b.terminated[:, None]) * self.atoms
+            tz = tz.clamp(c.v_min, c.v_max)
+            dz = (c.v_max - c.v_min) / (c.num_atoms - 1)
+            hat = (1 - (tz[:, None, :] - self.atoms[None, :, None]).abs() / dz).clamp(min=0)
+            target = (hat * p[:, None, :]).sum(-1)
+        out = self.critic(obs, b.action)
+        log_p = F.log_softmax(out.value, -1)
+        td = (torch.xlogy(target, target) - target * log_p).sum(-1).mean()
+        ce = F.binary_cross_entropy_with_logits(out.class_logit, b.positive, reduction="none")
+        cls = c.lambda_c * (b.expert * ce).mean()
+        prog = c.lambda_p * (b.positive * (out.progress - b.progress) ** 2).mean()
+        critic_loss = td + w_e * (cls + prog)
+        pi = self.actor(obs)
+        q = F.softmax(self.critic(obs, pi).value, -1) @ self.atoms
+        bc = c.lambda_bc * (b.expert * b.positive * ((pi - b.action) ** 2).sum(-1)).mean()
+        actor_loss = w_ac * (-q.mean()) + w_e * bc
+        critic_grads = torch.autograd.grad(critic_loss, list(self.critic.parameters()))
+        actor_grads = torch.autograd.grad(actor_loss, list(self.actor.parameters()))
+        return critic_grads, actor_grads, (critic_loss.detach(), actor_loss.detach())
+
+    def update(self, b, env_steps: int) -> None:
+        critic_grads, actor_grads, _ = self.gradients(b, env_steps)
+        for prm, g in zip(self.critic.parameters(), critic_grads, strict=True):
+            prm.grad = g
+        for prm, g in zip(self.actor.parameters(), actor_grads, strict=True):
+            prm.grad = g
+        self.critic_opt.step()
+        self.actor_opt.step()
+        self.num_updates += 1
+        if self.num_updates % self.config.target_update_period == 0:
+            self.target_actor.load_state_dict(self.actor.state_dict())
+            self.target_critic.load_state_dict(self.critic.state_dict())
+
+
+def make_replay(n: int = 20_000, seed: int = 0) -> ReplayBuffer:
+    rng = np.random.default_rng(seed)
+    rb = ReplayBuffer(OBS_DIM, ACT_DIM)
+    expert = rng.uniform(size=n) < 0.3
+    positive = expert & (rng.uniform(size=n) < 0.5)
+    rb.add_batch(
+        rng.normal(size=(n, OBS_DIM)), rng.uniform(-1, 1, (n, ACT_DIM)), rng.uniform(size=n) < 0.1,
+        rng.normal(size=(n, OBS_DIM)), rng.uniform(size=n) < 0.05, expert, positive,
+        rng.uniform(size=n) * positive,
+    )  # fmt: skip
+    return rb
+
+
+def params(obj) -> list[torch.Tensor]:
+    nets = (obj.actor, obj.critic, obj.target_actor, obj.target_critic)
+    return [p.detach() for net in nets for p in net.parameters()]
+
+
+def time_block(learner, batches) -> float:
+    t0 = time.perf_counter()
+    for b in batches:
+        learner.update(b, ENV_STEPS)
+    return (time.perf_counter() - t0) / len(batches) * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--blocks", type=int, default=15)
+    ap.add_argument("--per-block", type=int, default=10)
+    ap.add_argument("--check-updates", type=int, default=12)
+    args = ap.parse_args()
+    threads = set_torch_threads(0)
+    config = paper()
+    rb, rng = make_replay(), np.random.default_rng(1)
+    batches = [rb.sample(config.batch_size, rng) for _ in range(args.per_block)]
+
+    # correctness: identical start, identical batches, compare all parameters afterwards
+    torch.manual_seed(0)
+    learner = Learner(
+        OBS_DIM, ACT_DIM, config, torch.randn(OBS_DIM) * 0.1, torch.rand(OBS_DIM) + 0.5
+    )
+    reference = ReferenceLearner(learner)
+    # (1) gradients and losses of one update, relative to each tensor's largest entry
+    b0 = rb.sample(config.batch_size, rng)
+    total, vec = learner.compute_losses(b0, ENV_STEPS)
+    total.backward()
+    ref_cg, ref_ag, (ref_cl, ref_al) = reference.gradients(b0, ENV_STEPS)
+    mine = [p.grad for p in learner.critic.parameters()] + [
+        p.grad for p in learner.actor.parameters()
+    ]
+    grad_rel_diff = max(
+        ((g - r).abs().max() / r.abs().max().clamp(min=1e-12)).item()
+        for g, r in zip(mine, [*ref_cg, *ref_ag], strict=True)
+    )
+    loss_abs_diff = max(abs(vec[5].item() - ref_cl.item()), abs(vec[6].item() - ref_al.item()))
+    learner.critic.zero_grad(set_to_none=True)
+    learner.actor.zero_grad(set_to_none=True)
+    # (2) parameters after several full updates (optimiser steps, a target copy)
+    check = [rb.sample(config.batch_size, rng) for _ in range(args.check_updates)]
+    for b in check:
+        learner.update(b, ENV_STEPS)
+        reference.update(b, ENV_STEPS)
+    max_abs_diff = max(
+        (p - q).abs().max().item() for p, q in zip(params(learner), params(reference), strict=True)
+    )
+
+    # timing: interleaved blocks after a warm-up
+    bf16 = Learner(OBS_DIM, ACT_DIM, config.replace(precision="bfloat16"))
+    for lrn in (learner, reference, bf16):
+        time_block(lrn, batches)
+    fast_ms, ref_ms, bf16_ms = [], [], []
+    for _ in range(args.blocks):
+        fast_ms.append(time_block(learner, batches))
+        ref_ms.append(time_block(reference, batches))
+        bf16_ms.append(time_block(bf16, batches))
+    result = {
+        "ms_per_update": round(statistics.median(fast_ms), 3),
+        "reference_ms_per_update": round(statistics.median(ref_ms), 3),
+        "speedup": round(statistics.median(ref_ms) / statistics.median(fast_ms), 3),
+        "max_abs_diff": max_abs_diff,
+        "grad_max_rel_diff": grad_rel_diff,
+        "loss_max_abs_diff": loss_abs_diff,
+        "bf16_ms_per_update": round(statistics.median(bf16_ms), 3),
+        "ms_per_update_min": round(min(fast_ms), 3),
+        "reference_ms_per_update_min": round(min(ref_ms), 3),
+        "bf16_ms_per_update_min": round(min(bf16_ms), 3),
+        "device": f"cpu ({platform.processor() or platform.machine()})",
+        "torch_threads": threads,
+        "torch_version": torch.__version__,
+        "batch_size": config.batch_size,
+        "precision": "float32",
+        "updates_checked": args.check_updates,
+        "timed_updates_each": args.blocks * args.per_block,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
+    RESULT.parent.mkdir(parents=True, exist_ok=True)
+    RESULT.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+    # Float tolerance. Gradients and losses of one update agree to rounding (relative 1e-4).
+    # Parameters after several Adam steps: Adam divides by the running gradient scale, so entries
+    # whose gradient is ~0 move by up to ~lr on rounding-level differences; allow half the
+    # critic's learning rate there.
+    if grad_rel_diff > 1e-4 or loss_abs_diff > 1e-4 or max_abs_diff > 0.5 * config.critic_lr:
+        raise SystemExit(
+            f"package update differs from the reference: grad {grad_rel_diff}, "
+            f"loss {loss_abs_diff}, params {max_abs_diff}"
+        )
+
+
+if __name__ == "__main__":
+    main()
