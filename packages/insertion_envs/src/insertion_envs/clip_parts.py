@@ -96,8 +96,12 @@ def _prong_tip_vertices(clip: Clip, outward: float) -> np.ndarray:
     """The prong's last ``barb_height`` (prong frame: z from the hinge, y outwards times
     ``outward``): a convex piece with a chamfered tip, the barb's slope on the outer side and
     the barb's flat top (the catch) at ``barb_height`` above the tip."""
-    w, hx, b, h, c = clip.prong_width / 2, clip.prong_depth / 2, clip.barb, clip.barb_height, (
-        clip.tip_inset
+    w, hx, b, h, c = (
+        clip.prong_width / 2,
+        clip.prong_depth / 2,
+        clip.barb,
+        clip.barb_height,
+        clip.tip_inset,
     )
     z_tip, z_top = clip.prong_length, clip.prong_length - h
     slope = (w + b - (w - c)) / h  # outward per metre up from the tip
@@ -214,8 +218,13 @@ def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
     slabs across the holes' x extent, a strip between the holes, and on each outer side a lip
     strip at the opening over a pocket strip set further out."""
     h = housing
-    c, hx, W, Y, D, t = h.half_spacing, h.half_x, h.half_width, h.half_length, h.depth, (
-        h.lip_thickness
+    c, hx, W, Y, D, t = (
+        h.half_spacing,
+        h.half_x,
+        h.half_width,
+        h.half_length,
+        h.depth,
+        h.lip_thickness,
     )
     for sx, name in ((1.0, "front"), (-1.0, "back")):
         lo, hi = sorted((sx * hx, sx * W))

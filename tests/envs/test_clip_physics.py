@@ -1,0 +1,243 @@
+"""Physical soundness of the clip task: a controller that knows the housing pose snaps the clip
+in, the same controller with the clip rolled seats one prong only, the prongs flex and snap
+back, the admittance layer bounds contact forces, the safety rules fire, the housing moves as
+the peg socket does, and random episodes stay stable and never push the clip through."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from insertion_envs.clip_env import HOUSING
+from insertion_envs.controllers import CartesianController, PrivilegedInserter
+
+VARIANTS = ["ClipInsertFixed-v0", "ClipInsertLessRandom-v0", "ClipInsertRandom-v0"]
+#: A clip needs a firmer push than a peg: the descent's target runs 5 mm ahead of the tip
+#: (the peg's 2 mm pushes the barbs over the lips too slowly for an 8 s episode).
+CLIP_LEAD = 0.005
+#: Rolled this much (rad) about the housing's x axis, one prong is ~4 mm lower than the other;
+#: stopping the descent with the point between the tips 4 mm in seats only the lower one.
+ONE_PRONG_ROLL, ONE_PRONG_DEPTH = 0.15, 0.004
+
+
+def run_inserter(env_id, seed, **inserter_kwargs):
+    env = gym.make(env_id, use_camera=False)
+    env.reset(seed=seed)
+    inserter = PrivilegedInserter(env.unwrapped, insert_lead=CLIP_LEAD, **inserter_kwargs)
+    history = []
+    while True:
+        obs, reward, terminated, truncated, info = env.step(inserter())
+        history.append((obs, info))
+        if terminated or truncated:
+            return reward, info, history, env.unwrapped
+
+
+@pytest.mark.parametrize("env_id", VARIANTS)
+def test_privileged_controller_snaps_the_clip_in(env_id):
+    for seed in range(3):
+        reward, info, history, _ = run_inserter(env_id, seed)
+        assert info["terminated_by"] == "success", (seed, info)
+        assert info["is_success"] and info["inserted"] and reward == 1.0
+        assert info["prongs_seated"] == (True, True)
+        # Both barbs went over their lips: the prongs bent inwards, then sprang back.
+        for side in ("left", "right"):
+            peak = max(i[f"prong_{side}_flex"] for _, i in history)
+            assert peak > 0.03, (seed, side, peak)
+            assert info[f"prong_{side}_flex"] < 0.5 * peak
+            assert info[f"prong_{side}_depth"] > HOUSING.lip_thickness
+
+
+@pytest.mark.parametrize("env_id", VARIANTS)
+def test_rolled_clip_seats_one_prong_only(env_id):
+    for seed, sign in enumerate((1.0, -1.0)):
+        reward, info, history, _ = run_inserter(
+            env_id, seed, aim_roll=sign * ONE_PRONG_ROLL, depth=ONE_PRONG_DEPTH
+        )
+        assert not info["is_success"] and not info["inserted"] and reward == 0.0, (seed, info)
+        assert info["terminated_by"] is None  # held there until the time limit
+        lower = "right" if sign > 0 else "left"
+        expected = (lower == "left", lower == "right")
+        assert info["prongs_seated"] == expected, (seed, info)
+        assert info[f"prong_{lower}_seated"]
+        assert all(not i["is_success"] for _, i in history)
+
+
+def test_prong_flexion_never_shows_in_the_state():
+    """While the prongs bend, the state's joint entries are exactly the seven arm joints."""
+    env = gym.make("ClipInsertFixed-v0", use_camera=False)
+    env.reset(seed=0)
+    unwrapped = env.unwrapped
+    inserter = PrivilegedInserter(unwrapped, insert_lead=CLIP_LEAD)
+    peak = 0.0
+    for _ in range(40):
+        obs, _, terminated, _, info = env.step(inserter())
+        np.testing.assert_array_equal(obs["state"][:7], unwrapped.data.qpos[unwrapped.arm_qpos_adr])
+        np.testing.assert_array_equal(obs["state"][7:14], unwrapped.data.qvel[unwrapped.arm_dofs])
+        peak = max(peak, info["prong_left_flex"], info["prong_right_flex"])
+        if terminated:
+            break
+    assert peak > 0.03
+
+
+def push_into_housing_face(compliance, steps=12):
+    """Clip 1 cm beside the holes (prongs over the housing's face), just above it, then a push
+    at full joint speed towards a point 3 cm below the face. Peak contact force per step."""
+    env = gym.make("ClipInsertFixed-v0", use_camera=False, compliance=compliance).unwrapped
+    env.reset(seed=0)
+    controller = CartesianController(env)
+    opening, frame = env.socket_frame()
+    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
+    for _ in range(15):
+        env.step(controller.action(beside, env.plug_tip()[1]))
+    below = beside - 0.03 * frame[:, 2]
+    forces = []
+    for _ in range(steps):
+        action = controller.action(below, env.plug_tip()[1])
+        action *= 0.1 / np.abs(action).max()  # full speed
+        _, _, terminated, _, info = env.step(action)
+        assert not terminated, info["terminated_by"]
+        forces.append(info["max_contact_force"])
+    return np.array(forces)
+
+
+def test_admittance_bounds_contact_force_when_pushing_into_the_housing():
+    compliant = push_into_housing_face(compliance=0.05)
+    stiff = push_into_housing_face(compliance=0.0)
+    assert compliant[0] > 1.0, "the clip never touched the housing"
+    assert compliant[4:].max() < 10.0
+    # Without the admittance layer the servo winds up: the force grows to tens of newtons and
+    # stays there (the compliant push settles at a newton or two).
+    assert np.all(np.diff(stiff[:4]) > 5.0)
+    assert stiff[4:].min() > 10.0 * compliant[4:].max()
+
+
+def test_full_speed_away_from_the_housing_ends_by_the_workspace_rule():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    env.reset(seed=0)
+    controller = CartesianController(env.unwrapped)
+    for _ in range(39):
+        action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+        _, reward, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and info["terminated_by"] == "workspace" and reward == 0.0
+
+
+def test_rotating_the_wrist_ends_by_the_orientation_rule():
+    env = gym.make("ClipInsertFixed-v0", use_camera=False, max_tilt=0.1)
+    env.reset(seed=0)
+    action = np.zeros(7)
+    action[5] = 0.1
+    for _ in range(40):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and info["terminated_by"] == "orientation"
+
+
+def total_range(env_id, n=100):
+    """Largest distance (m) between two housing positions over ``n`` seeded resets."""
+    env = gym.make(env_id, use_camera=False)
+    points = np.array([env.reset(seed=s)[1]["socket_pose"]["position"] for s in range(n)])
+    return float(np.linalg.norm(points[:, None] - points[None], axis=-1).max())
+
+
+def test_housing_moves_two_to_four_cm_in_random_less_in_less_random_not_in_fixed():
+    random, less = total_range("ClipInsertRandom-v0"), total_range("ClipInsertLessRandom-v0")
+    assert 0.02 <= random <= 0.04
+    assert 0.0 < less < random
+    assert total_range("ClipInsertFixed-v0") == 0.0
+
+
+def test_socket_pose_option_and_ranges():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    _, info = env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": -0.02}})
+    assert info["socket_pose"]["pan"] == 0.1 and info["socket_pose"]["tilt"] == -0.02
+    poses = [env.reset(seed=s)[1]["socket_pose"] for s in range(50)]
+    pans, tilts = np.array([p["pan"] for p in poses]), np.array([p["tilt"] for p in poses])
+    assert np.all(np.abs(pans) <= 0.2) and np.all(np.abs(tilts) <= 0.05)
+    assert pans.std() > 0.05
+
+
+# Stability -----------------------------------------------------------------------------------
+
+#: Deepest allowed penetration of any contact (m): stiff contacts sink ~0.05 mm.
+MAX_PENETRATION = 0.001
+
+
+def housing_breach(env) -> str | None:
+    """Why the clip is through the housing, or None: a contact sunk deeper than
+    ``MAX_PENETRATION``, or a prong's tip or barb inside the housing's block (below its face,
+    within its footprint) but outside its own hole, or below the hole's floor."""
+    model, data = env.model, env.data
+    for i in range(data.ncon):
+        if data.contact[i].dist < -MAX_PENETRATION:
+            names = model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name
+            return f"contact {names} sunk {-data.contact[i].dist * 1000:.2f} mm"
+    opening, frame = env.socket_frame()
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        for site in (f"prong_{side}_tip", f"prong_{side}_catch"):
+            x, y, z = frame.T @ (data.site_xpos[model.site(site).id] - opening)
+            depth, across = -z, sign * y - HOUSING.half_spacing
+            beside = abs(x) > HOUSING.half_width or abs(y) > HOUSING.half_length
+            if depth <= MAX_PENETRATION or beside:  # above the face, or beside the block
+                continue
+            in_hole = abs(x) <= HOUSING.half_x + MAX_PENETRATION and (
+                -HOUSING.inner_wall - MAX_PENETRATION <= across <= HOUSING.pocket + MAX_PENETRATION
+            )
+            if not in_hole:
+                return f"{site} {depth * 1000:.2f} mm into the housing outside its hole"
+            if depth > HOUSING.depth + MAX_PENETRATION:
+                return f"{site} {depth * 1000:.2f} mm deep: through the floor"
+    return None
+
+
+def stability_episodes(episodes: int) -> dict[str, int]:
+    """Random-action episodes on every variant. Every other episode adds the random actions to
+    the privileged inserter's (so the clip meets the housing often). Fails on a NaN, an
+    unstable step, a MuJoCo warning or a breach of the housing; returns counts."""
+    counts = {"episodes": 0, "steps": 0, "touching_steps": 0, "successes": 0}
+    rng = np.random.default_rng(12345)
+    envs = [gym.make(env_id, use_camera=False) for env_id in VARIANTS]
+    for episode in range(episodes):
+        env = envs[episode % len(envs)]
+        unwrapped = env.unwrapped
+        env.reset(seed=episode)
+        guided = episode % 2 == 1
+        inserter = PrivilegedInserter(unwrapped, insert_lead=CLIP_LEAD)
+        while True:
+            noise = rng.uniform(-0.1, 0.1, size=7)
+            action = np.clip(inserter() + 0.5 * noise, -0.1, 0.1) if guided else noise
+            obs, _, terminated, truncated, info = env.step(action)
+            data = unwrapped.data
+            where = f"episode {episode} ({env.spec.id}, guided={guided})"
+            assert np.all(np.isfinite(obs["state"])), where
+            assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)), where
+            assert info["terminated_by"] != "unstable", where
+            warned = [i for i in range(mujoco.mjtWarning.mjNWARNING) if data.warning[i].number]
+            assert not warned, (where, warned)
+            breach = housing_breach(unwrapped)
+            assert breach is None, (where, breach)
+            counts["steps"] += 1
+            counts["touching_steps"] += info["max_contact_force"] > 0.0
+            if terminated or truncated:
+                counts["successes"] += info["is_success"]
+                break
+        counts["episodes"] += 1
+    return counts
+
+
+def test_random_episodes_are_stable_and_never_push_through_the_housing():
+    counts = stability_episodes(20)
+    assert counts["episodes"] == 20
+    assert counts["touching_steps"] > 20, counts  # the guided half does meet the housing
+
+
+@pytest.mark.slow
+def test_thousand_random_episodes_are_stable_and_never_push_through_the_housing():
+    counts = stability_episodes(1000)
+    print(counts)
+    assert counts["episodes"] == 1000
+    assert counts["touching_steps"] > 1000, counts
