@@ -50,7 +50,7 @@ def small_model():
     torch.set_num_threads(1)
     ens, _ = train_ensemble(
         episodes_data(8, seed=5, steps=20),
-        TrainConfig(steps=250, batch_size=32, seeds=(0,)),
+        TrainConfig(steps=400, batch_size=32, seeds=(0,)),
         progress=False,
     )
     return ens

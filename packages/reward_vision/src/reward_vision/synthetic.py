@@ -15,6 +15,7 @@ formats that ``reward_vision.data`` reads. Nothing here is used by the classifie
 from __future__ import annotations
 
 import csv
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -229,13 +230,18 @@ def make_minari_dataset(
                 },
             )
         )
-    return minari.create_dataset_from_buffers(
-        dataset_id,
-        buffers,
-        observation_space=env.observation_space,
-        action_space=env.action_space,
-        algorithm_name="reward_vision.synthetic scripted demos",
-    )
+    with warnings.catch_warnings():  # no env spec / permalink for a synthetic dataset
+        warnings.simplefilter("ignore", UserWarning)
+        return minari.create_dataset_from_buffers(
+            dataset_id,
+            buffers,
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            algorithm_name="reward_vision.synthetic scripted demos",
+            author="reward_vision",
+            author_email="n/a",
+            description="Synthetic square-socket insertion demos (positive and negative)",
+        )
 
 
 def make_folder_dataset(

@@ -6,7 +6,8 @@ images x and their noisy copies nu(x) (one forward of both), minimising ``losses
 wrap the models in a ``RewardEnsemble`` and (optionally) save it with the settings in config.json.
 
 Choices the paper leaves open, made here and recorded in config.json:
-- optimiser Adam, lr 3e-3, batch 64, 800 steps per model;
+- optimiser Adam, lr 1e-3, batch 64, 1000 steps per model (lr 3e-3 learnt the label faster
+  but lost the socket position from the features: linear-probe R^2 0.00 against 0.63);
 - batches are class-balanced (half inserted images) because inserted frames are a minority of a
   demo; set ``balanced=False`` for uniform sampling;
 - both models see the same training episodes and differ by seed (initialisation, batch order and
@@ -35,11 +36,11 @@ from .noise import image_noise
 class TrainConfig:
     """Settings of one ensemble training run."""
 
-    steps: int = 800
+    steps: int = 1000
     """Optimiser steps per model."""
     batch_size: int = 64
     """Clean images per batch (the noisy copies double the forward batch)."""
-    lr: float = 3e-3
+    lr: float = 1e-3
     """Adam learning rate (not given by the paper)."""
     seeds: tuple[int, ...] = (0, 1)
     """One model per seed; the first model's features are the agent's."""
