@@ -209,7 +209,7 @@ def stability_episodes(episodes: int) -> dict[str, int]:
         inserter = PrivilegedInserter(unwrapped, insert_lead=CLIP_LEAD)
         while True:
             noise = rng.uniform(-0.1, 0.1, size=7)
-            action = np.clip(inserter() + 0.5 * noise, -0.1, 0.1) if guided else noise
+            action = np.clip(inserter() + noise, -0.1, 0.1) if guided else noise
             obs, _, terminated, truncated, info = env.step(action)
             data = unwrapped.data
             where = f"episode {episode} ({env.spec.id}, guided={guided})"

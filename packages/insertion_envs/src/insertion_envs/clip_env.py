@@ -9,6 +9,7 @@ import numpy as np
 
 from insertion_envs.base_env import InsertionEnv
 from insertion_envs.clip_parts import PRONG_SIDES, Clip, ClipHousing, add_clip, add_clip_housing
+from insertion_envs.scene import SceneConfig, WristCamera
 
 CLIP = Clip()
 HOUSING = ClipHousing()
@@ -81,6 +82,12 @@ class ClipInsertEnv(InsertionEnv):
     - v0: initial release.
     """
 
+    #: The clip is held further out than the peg (its tip 1 cm beyond), and the wrist camera
+    #: sits a little further out and back, so that the prongs show below the fingers, which
+    #: would hide them in the peg's layout.
+    scene = SceneConfig(
+        plug_mount=0.24, camera=WristCamera(position=(0.09, 0.0, 0.17), look_at=0.36)
+    )
     symmetric_about_axis = False
 
     def __init__(self, *args, **kwargs):

@@ -49,7 +49,8 @@ class Clip:
 
     half_spacing: float = 0.014  # prong axes +-14 mm from the clip's axis
     stem_half: float = 0.004  # square stem held between the fingers
-    stem_length: float = 0.058
+    stem_length: float = 0.058  # from the held body's frame to the bridge
+    stem_above: float = 0.02  # and on beyond the frame, between the fingers
     bridge_thickness: float = 0.006
     prong_length: float = 0.018  # hinge to tip
     prong_width: float = 0.003  # along the prong line (the direction it bends in)
@@ -124,8 +125,8 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
         body,
         name="clip_stem",
         type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[clip.stem_half, clip.stem_half, clip.stem_length / 2],
-        pos=[0.0, 0.0, clip.stem_length / 2],
+        size=[clip.stem_half, clip.stem_half, (clip.stem_length + clip.stem_above) / 2],
+        pos=[0.0, 0.0, (clip.stem_length - clip.stem_above) / 2],
         rgba=CLIP_RGBA,
         mass=0.01,
     ).friction = CLIP_FRICTION
