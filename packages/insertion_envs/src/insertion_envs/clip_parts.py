@@ -1,14 +1,14 @@
 """The clip (a held part with two compliant prongs) and its housing (two square holes with a
 catch), for the clip task.
 
-Why compliant joints, not MuJoCo flex: a flex body (a soft mesh) at the stiff contact settings
-of this suite (solref 0.002 at a 1 ms timestep) needs many small elements to bend like a prong
-and costs far more per step than the whole arm, and a barb whose shape must stay sharp does not
-come out of a coarse flex. Here each prong is a rigid body on a hinge at its root with a
-spring, damping and a little armature (added inertia, so that a 0.3 g prong does not ring at
-the timestep), which bends it as a cantilever does at its tip, and its barb stays an exact
-convex shape. The hinges are passive: no actuator, no encoder (the env reads only the seven
-arm joints), so the flexion is hidden from the agent as on the real clip.
+Why compliant joints, not MuJoCo flex (not tried here): a flex body (a soft mesh) would need
+many small elements to bend like a prong, each one more body in the stiff-contact solve (solref
+0.002 at a 1 ms timestep), and a coarse one would not keep the barb's sharp catch edge. Here
+each prong is a rigid body on a hinge at its root with a spring, damping and a little armature
+(added inertia, so that a 0.3 g prong does not ring at the timestep), which bends it as a
+cantilever does at its tip, and its barb stays an exact convex shape. The hinges are passive:
+no actuator, no encoder (the env reads only the seven arm joints), so the flexion is hidden
+from the agent as on the real clip.
 
 Frames. Clip: the held body's frame on the flange axis, z outwards; the two prongs side by side
 along its y axis, their barbs facing outwards (away from the clip's centre). Housing: the
