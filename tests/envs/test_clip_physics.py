@@ -170,27 +170,29 @@ MAX_PENETRATION = 0.001
 def housing_breach(env) -> str | None:
     """Why the clip is through the housing, or None: a contact sunk deeper than
     ``MAX_PENETRATION``, or a prong's tip or barb inside the housing's block (below its face,
-    within its footprint) but outside its own hole, or below the hole's floor."""
+    within its footprint) but outside the holes, or below a hole's floor."""
     model, data = env.model, env.data
     for i in range(data.ncon):
         if data.contact[i].dist < -MAX_PENETRATION:
             names = model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name
             return f"contact {names} sunk {-data.contact[i].dist * 1000:.2f} mm"
     opening, frame = env.socket_frame()
-    for side, sign in (("left", 1.0), ("right", -1.0)):
+    tol = MAX_PENETRATION
+    for side in ("left", "right"):
         for site in (f"prong_{side}_tip", f"prong_{side}_catch"):
             x, y, z = frame.T @ (data.site_xpos[model.site(site).id] - opening)
-            depth, across = -z, sign * y - HOUSING.half_spacing
             beside = abs(x) > HOUSING.half_width or abs(y) > HOUSING.half_length
-            if depth <= MAX_PENETRATION or beside:  # above the face, or beside the block
+            if -z <= tol or beside:  # above the face, or beside the block
                 continue
-            in_hole = abs(x) <= HOUSING.half_x + MAX_PENETRATION and (
-                -HOUSING.inner_wall - MAX_PENETRATION <= across <= HOUSING.pocket + MAX_PENETRATION
+            # In a hole (either: random actions may put a prong into the other one).
+            across = [sign * y - HOUSING.half_spacing for sign in (1.0, -1.0)]
+            in_hole = abs(x) <= HOUSING.half_x + tol and any(
+                -HOUSING.inner_wall - tol <= a <= HOUSING.pocket + tol for a in across
             )
             if not in_hole:
-                return f"{site} {depth * 1000:.2f} mm into the housing outside its hole"
-            if depth > HOUSING.depth + MAX_PENETRATION:
-                return f"{site} {depth * 1000:.2f} mm deep: through the floor"
+                return f"{site} {-z * 1000:.2f} mm into the housing outside the holes"
+            if -z > HOUSING.depth + tol:
+                return f"{site} {-z * 1000:.2f} mm deep: through the floor"
     return None
 
 
