@@ -106,7 +106,7 @@ class Actor(nn.Module):
     def forward(self, obs: Tensor) -> Tensor:
         h = obs
         for layer in self.layers[:-1]:
-            h = F.relu(layer(h))
+            h = F.relu(layer(h), inplace=True)
         return torch.tanh(self.layers[-1](h))
 
 
@@ -133,7 +133,7 @@ class Critic(nn.Module):
     def forward(self, obs: Tensor, action: Tensor) -> CriticOutput:
         h = torch.cat([obs, action], dim=-1)
         for layer in self.layers[:-1]:
-            h = F.relu(layer(h))
+            h = F.relu(layer(h), inplace=True)
         return self._split(self.layers[-1](h))
 
     def forward_pair(self, obs: Tensor, action: Tensor, pi: Tensor) -> CriticOutput:
@@ -144,12 +144,12 @@ class Critic(nn.Module):
         """
         n = obs.shape[0]
         first = self.layers[0]
-        h = F.relu(_SharedObsInput.apply(obs, action, pi, first.weight, first.bias))
+        h = F.relu(_SharedObsInput.apply(obs, action, pi, first.weight, first.bias), inplace=True)
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers[1:], start=1):
             h = _SplitLinear.apply(h, layer.weight, layer.bias, n)
             if i < last:
-                h = F.relu(h)
+                h = F.relu(h, inplace=True)
         return self._split(h)
 
 
