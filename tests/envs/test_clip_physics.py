@@ -181,7 +181,8 @@ def housing_breach(env) -> str | None:
     for side in ("left", "right"):
         for site in (f"prong_{side}_tip", f"prong_{side}_catch"):
             x, y, z = frame.T @ (data.site_xpos[model.site(site).id] - opening)
-            beside = abs(x) > HOUSING.half_width or abs(y) > HOUSING.half_length
+            # Beside the block (or on its side face, which contacts may touch within ``tol``).
+            beside = abs(x) > HOUSING.half_width - tol or abs(y) > HOUSING.half_length - tol
             if -z <= tol or beside:  # above the face, or beside the block
                 continue
             # In a hole (either: random actions may put a prong into the other one).
