@@ -21,6 +21,9 @@ $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	$(PY) -m pip install --quiet -r requirements-dev.txt $(addprefix -e ,$(PACKAGES))
 	touch $@
 
+demo: install
+	$(PY) examples/peg_demo.py $(DEMO_ARGS)
+
 test: install
 	$(PY) -m pytest
 

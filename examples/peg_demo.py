@@ -1,0 +1,78 @@
+"""The main job (`make demo`): scripted demos -> two reward classifiers -> EDRIAD on
+PegInsertRandom-v0 with the visual reward -> ground-truth evaluation -> a short report.
+
+The agent uses the paper's hyperparameters with a shortened schedule (fewer environment steps
+than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU.
+
+    .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps 1000]
+
+An interrupted run continues when given the same --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from pipeline import (  # noqa: E402
+    PipelineConfig,
+    agent_demos,
+    agent_stage,
+    demos_stage,
+    evaluation_stage,
+    log,
+    reward_stage,
+)
+from report import insertion_gif, learning_curve, write_report  # noqa: E402
+
+import edriad_agent  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<time>)")
+    parser.add_argument("--env", default="PegInsertRandom-v0")
+    parser.add_argument("--env-steps", type=int, default=1000, help="agent env steps (paper: 6000)")
+    parser.add_argument("--positive", type=int, default=25)
+    parser.add_argument("--negative", type=int, default=25)
+    parser.add_argument("--reward-steps", type=int, default=1000)
+    parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--preset", choices=sorted(edriad_agent.PRESETS), default="paper",
+        help="agent hyperparameters: the paper's, or small networks for a quick check",
+    )  # fmt: skip
+    args = parser.parse_args(argv)
+    run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    preset = edriad_agent.PRESETS[args.preset]()
+    agent = dataclasses.replace(preset, total_env_steps=args.env_steps)
+    config = PipelineConfig(
+        env_id=args.env, positive=args.positive, negative=args.negative,
+        reward_steps=args.reward_steps, eval_episodes=args.eval_episodes, seed=args.seed,
+        agent=agent,
+    )  # fmt: skip
+    start = time.perf_counter()
+    log(f"run folder: {run}")
+    run.mkdir(parents=True, exist_ok=True)
+    dataset = demos_stage(run, config)
+    ensemble = reward_stage(run, config)
+    agent_stage(run, config, ensemble, agent_demos(dataset, config, ensemble))
+    log("evaluating the pretrained start and the final policy on ground truth")
+    evaluation = evaluation_stage(run, config, ensemble, dataset)
+    learning_curve(run, evaluation)
+    gif = insertion_gif(run, config, ensemble)
+    report = write_report(run, evaluation, gif, time.perf_counter() - start)
+    log(
+        f"success rate {evaluation['pretrained_success_rate']:.2f} (pretrained) -> "
+        f"{evaluation['success_rate']:.2f} (final); report: {report}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,246 @@
+"""The EDRIAD pipeline on an insertion env: demonstrations -> reward classifiers -> agent ->
+evaluation on ground truth. Each stage writes into one run folder and is skipped when its output
+is already there, so an interrupted run continues where it stopped.
+
+    run/
+      demos/            Minari dataset: scripted positive and negative demos, images included
+      reward_models/    the two-model classifier ensemble (visual setting only)
+      agent/            EDRIAD checkpoint, metrics.csv, TensorBoard events
+      evaluation.json   ground-truth success and insertion times of the learned policy
+
+Used by ``examples/peg_demo.py`` (the README's ``make demo``) and the integration tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import edriad_agent
+import insertion_envs  # noqa: F401  (registers the envs)
+from insertion_envs.demos import collect_demos, load_demos
+from insertion_envs.demos.recording import episode_labels
+
+#: The agent's input groups for state (24) ++ features (8): joint positions, velocities,
+#: torques, end-effector position, visual features. Positions are offset to zero mean (paper,
+#: DDPG Details); every group is scaled to a similar range.
+VISION_GROUPS = (7, 7, 7, 3, 8)
+VISION_OFFSETS = (True, False, False, True, False)
+STATE_GROUPS = (7, 7, 7, 3)
+STATE_OFFSETS = (True, False, False, True)
+CONTROL_DT = 0.2  # s per env step (5 Hz)
+PRETRAINED_NAME = "pretrained.pt"
+
+
+@dataclass
+class PipelineConfig:
+    """One pipeline run. ``agent`` holds the EDRIAD hyperparameters (paper's by default)."""
+
+    env_id: str = "PegInsertRandom-v0"
+    """Registered insertion env."""
+    vision: bool = True
+    """Visual features and visual reward (the paper's setting); False: state only, with the
+    env's ground-truth sparse reward (the paper's no-vision comparison)."""
+    positive: int = 25
+    """Successful scripted demonstrations."""
+    negative: int = 25
+    """Unsuccessful scripted demonstrations."""
+    reward_steps: int = 1000
+    """Optimiser steps per reward classifier."""
+    eval_episodes: int = 20
+    """Greedy episodes of the final policy, scored on ground truth."""
+    seed: int = 0
+    """Seed of the demos, the agent and the evaluation."""
+    agent: edriad_agent.EDRIADConfig = field(default_factory=edriad_agent.paper)
+    """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
+
+
+def log(message: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
+
+
+# -- stages --------------------------------------------------------------------------------------
+
+
+def demos_stage(run: Path, config: PipelineConfig):
+    out = run / "demos"
+    if not (out / "data" / "metadata.json").exists():
+        log(f"collecting {config.positive} + {config.negative} demos on {config.env_id}")
+        collect_demos(
+            config.env_id, positive=config.positive, negative=config.negative, out=out,
+            seed=config.seed, use_camera=config.vision,
+        )  # fmt: skip
+    return load_demos(out)
+
+
+def reward_stage(run: Path, config: PipelineConfig):
+    from reward_vision import RewardEnsemble, TrainConfig, load_data, train_ensemble
+
+    out = run / "reward_models"
+    if not (out / "config.json").exists():
+        log(f"training the two reward classifiers ({config.reward_steps} steps each)")
+        data = load_data(str(run / "demos"))
+        _, report = train_ensemble(data, TrainConfig(steps=config.reward_steps), out_dir=out)
+        log(f"reward classifiers: held-out metrics {_ensemble_summary(report.val_metrics)}")
+    return RewardEnsemble.load(out)
+
+
+def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
+    ensemble = metrics.get("ensemble", metrics)
+    return {k: ensemble[k] for k in ("accuracy", "fpr", "fnr") if k in ensemble}
+
+
+def make_env(config: PipelineConfig, ensemble=None, **env_kwargs) -> gym.Env:
+    """The agent's env: state ++ features with the visual reward, or the state alone."""
+    if config.vision:
+        from reward_vision import VisualRewardWrapper
+
+        return VisualRewardWrapper(gym.make(config.env_id, **env_kwargs), ensemble)
+    return _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
+
+
+class _StateOnly(gym.ObservationWrapper):
+    """The ``state`` entry of the insertion env's observation, as a Box."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        box = env.observation_space["state"]
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, box.shape, np.float32)
+
+    def observation(self, observation):
+        return np.asarray(observation["state"], np.float32)
+
+
+def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_agent.DemoEpisode]:
+    """Demos as the agent sees them: observations through the same features, rewards from
+    the same visual classifiers as in interaction (the agent never sees ground truth)."""
+    episodes = []
+    for episode in dataset.iterate_episodes():
+        state = np.asarray(episode.observations["state"], np.float32)
+        rewards = np.asarray(episode.rewards, np.float32)
+        if config.vision:
+            images = np.asarray(episode.observations["image"])
+            features, visual_reward = ensemble.features_and_reward(images)
+            observations = np.concatenate([state, features], axis=1)
+            rewards = visual_reward[1:].astype(np.float32)
+        else:
+            observations = state
+        positive = bool(np.asarray(episode.infos["positive"])[0])
+        episodes.append(
+            edriad_agent.DemoEpisode(
+                observations=observations,
+                actions=np.asarray(episode.actions, np.float32),
+                rewards=rewards,
+                terminations=np.asarray(episode.terminations, bool),
+                truncations=np.asarray(episode.truncations, bool),
+                positive=positive,
+            )
+        )
+    return episodes
+
+
+def agent_config(config: PipelineConfig) -> edriad_agent.EDRIADConfig:
+    if config.vision:
+        groups, offsets = VISION_GROUPS, VISION_OFFSETS
+    else:
+        groups, offsets = STATE_GROUPS, STATE_OFFSETS
+    return dataclasses.replace(
+        config.agent, obs_groups=groups, obs_offset_groups=offsets, seed=config.seed
+    )
+
+
+def agent_stage(
+    run: Path, config: PipelineConfig, ensemble, demos, on_episode_end: Callable | None = None
+) -> edriad_agent.TrainResult:
+    out = run / "agent"
+    resume = (out / "checkpoint.pt").exists()
+    agent = agent_config(config)
+    env = make_env(config, ensemble)
+    log(
+        ("resuming" if resume else "training") + f" EDRIAD for {agent.total_env_steps} env steps "
+        f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"
+    )
+    trainer = edriad_agent.Trainer(env, agent, None if resume else demos, out, resume=resume)
+    if not resume:
+        # Keep the pretrained start, to show how far interaction takes the policy from it.
+        trainer.pretrain()
+        edriad_agent.save_checkpoint(out / PRETRAINED_NAME, trainer.state_dict())
+    return trainer.train(on_episode_end)
+
+
+def evaluation_stage(run: Path, config: PipelineConfig, ensemble, dataset) -> dict[str, Any]:
+    """Greedy episodes of the final policy on fresh seeds, success by ground truth, beside the
+    demonstrator's insertion time and a pretrained-only policy (the start of interaction)."""
+    env = make_env(config, ensemble)
+    seed = 10_000 + config.seed  # not a training seed
+    final = _rollouts(edriad_agent.load_policy(run / "agent", env), env, config.eval_episodes, seed)
+    pretrained_policy = edriad_agent.load_policy(run / "agent" / PRETRAINED_NAME, env)
+    pretrained = _rollouts(pretrained_policy, env, config.eval_episodes, seed)
+    positives = episode_labels(dataset)
+    lengths = [
+        len(ep.actions) for ep, p in zip(dataset.iterate_episodes(), positives, strict=True) if p
+    ]
+    report = {
+        "env_id": config.env_id,
+        "vision": config.vision,
+        "env_steps": _trained_steps(run),
+        "eval_episodes": config.eval_episodes,
+        "success_rate": final["success_rate"],
+        "insertion_time_s": final["insertion_time_s"],
+        "pretrained_success_rate": pretrained["success_rate"],
+        "pretrained_insertion_time_s": pretrained["insertion_time_s"],
+        "demonstrator_time_s": float(np.mean(lengths)) * CONTROL_DT if lengths else None,
+        "demonstrations": {"positive": int(positives.sum()), "negative": int((~positives).sum())},
+    }
+    (run / "evaluation.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def _rollouts(policy, env: gym.Env, episodes: int, seed: int) -> dict[str, Any]:
+    successes, times = [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        done, steps, success = False, 0, False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            steps += 1
+            success = success or bool(info["is_success"])
+            done = terminated or truncated
+        successes.append(success)
+        if success:
+            times.append(steps * CONTROL_DT)
+    return {
+        "success_rate": float(np.mean(successes)),
+        "insertion_time_s": float(np.mean(times)) if times else None,
+    }
+
+
+def _trained_steps(run: Path) -> int:
+    rows = read_metrics(run / "agent" / "metrics.csv")
+    return int(rows["env_steps"][-1]) if len(rows["env_steps"]) else 0
+
+
+def read_metrics(path: Path) -> dict[str, np.ndarray]:
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    keys = rows[0].keys() if rows else []
+    return {k: np.array([float(r[k]) for r in rows]) for k in keys} if rows else {"env_steps": []}
+
+
+def run_pipeline(run: Path, config: PipelineConfig) -> dict[str, Any]:
+    run.mkdir(parents=True, exist_ok=True)
+    dataset = demos_stage(run, config)
+    ensemble = reward_stage(run, config) if config.vision else None
+    demos = agent_demos(dataset, config, ensemble)
+    agent_stage(run, config, ensemble, demos)
+    return evaluation_stage(run, config, ensemble, dataset)

@@ -1,0 +1,55 @@
+"""The whole pipeline on PegInsertFixed-v0 with tiny settings: scripted demos -> two reward
+classifiers -> EDRIAD with the visual reward -> ground-truth evaluation -> report."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+
+import peg_demo  # noqa: E402
+from pipeline import PipelineConfig, agent_demos, demos_stage, make_env, reward_stage  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("run")
+    args = ["--out", str(run), "--env", "PegInsertFixed-v0", "--env-steps", "60",
+            "--positive", "3", "--negative", "2", "--reward-steps", "20",
+            "--eval-episodes", "2", "--preset", "fast"]  # fmt: skip
+    assert peg_demo.main(args) == 0
+    return run
+
+
+def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
+    evaluation = json.loads((tiny_run / "evaluation.json").read_text())
+    assert evaluation["env_id"] == "PegInsertFixed-v0"
+    assert evaluation["env_steps"] == 60
+    assert evaluation["demonstrations"] == {"positive": 3, "negative": 2}
+    assert 0.0 <= evaluation["success_rate"] <= 1.0
+    assert evaluation["demonstrator_time_s"] > 0
+    report = (tiny_run / "report.md").read_text()
+    assert f"| final policy | {evaluation['success_rate']:.2f} |" in report
+    assert (tiny_run / "learning_curve.png").stat().st_size > 1000
+    for path in ("demos/data/metadata.json", "reward_models/config.json", "agent/metrics.csv"):
+        assert (tiny_run / path).exists(), path
+
+
+def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
+    config = PipelineConfig(env_id="PegInsertFixed-v0")
+    dataset = demos_stage(tiny_run, config)
+    ensemble = reward_stage(tiny_run, config)
+    demos = agent_demos(dataset, config, ensemble)
+    env = make_env(config, ensemble)
+    assert env.observation_space.shape == (32,)
+    assert all(d.observations.shape[1] == 32 for d in demos)
+    episode = next(iter(dataset.iterate_episodes()))
+    images = np.asarray(episode.observations["image"])
+    np.testing.assert_allclose(demos[0].observations[:, 24:], ensemble.features(images))
+    np.testing.assert_array_equal(demos[0].rewards, ensemble.reward(images)[1:])
+    assert sum(d.positive for d in demos) == 3
