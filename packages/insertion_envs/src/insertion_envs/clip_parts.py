@@ -117,11 +117,18 @@ def _prong_tip_vertices(clip: Clip, outward: float) -> np.ndarray:
     return vertices
 
 
+def _clip_geom(body: mujoco.MjsBody, **attributes) -> mujoco.MjsGeom:
+    """A geom of the clip: a held part's geom (``add_plug_geom``) with plastic friction."""
+    geom = add_plug_geom(body, **attributes)
+    geom.friction = CLIP_FRICTION
+    return geom
+
+
 def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
     """Stem and bridge on the held body, one hinged body per prong, and the sites the env
     reads: ``plug_tip`` between the prong tips, ``prong_<side>_catch`` at each barb's outer
     catch corner, touch zones on the clip and on each prong."""
-    add_plug_geom(
+    _clip_geom(
         body,
         name="clip_stem",
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -129,9 +136,9 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
         pos=[0.0, 0.0, (clip.stem_length - clip.stem_above) / 2],
         rgba=CLIP_RGBA,
         mass=0.01,
-    ).friction = CLIP_FRICTION
+    )
     span = clip.half_spacing + clip.prong_width / 2 + clip.barb
-    add_plug_geom(
+    _clip_geom(
         body,
         name="clip_bridge",
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -164,7 +171,7 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
             range=[-clip.flex_limit, clip.flex_limit],
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
         )
-        shaft = add_plug_geom(
+        _clip_geom(
             prong,
             name=f"prong_{name}_shaft",
             type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -174,7 +181,7 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
             mass=0.0003,
         )
         mesh = _prism(f"prong_{name}_barb", spec, _prong_tip_vertices(clip, outward))
-        barb = add_plug_geom(
+        _clip_geom(
             prong,
             name=f"prong_{name}_barb",
             type=mujoco.mjtGeom.mjGEOM_MESH,
@@ -182,7 +189,6 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
             rgba=PRONG_RGBA,
             mass=0.0001,
         )
-        shaft.friction = barb.friction = CLIP_FRICTION
         catch = [0.0, outward * (clip.prong_width / 2 + clip.barb), body_length]
         prong.add_site(name=f"prong_{name}_catch", pos=catch, size=[0.0008, 0, 0])
         prong.add_site(name=f"prong_{name}_tip", pos=[0, 0, clip.prong_length], size=[0.0008, 0, 0])
