@@ -121,27 +121,35 @@ class _StateOnly(gym.ObservationWrapper):
 
 def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_agent.DemoEpisode]:
     """Demos as the agent sees them: observations through the same features, rewards from
-    the same visual classifiers as in interaction (the agent never sees ground truth)."""
+    the same visual classifiers as in interaction (the agent never sees ground truth).
+
+    A positive demo ends where the plug went in, as the agent's episodes do: the steps the
+    demonstrator held the plug in afterwards are classifier data, not agent transitions."""
     episodes = []
     for episode in dataset.iterate_episodes():
-        state = np.asarray(episode.observations["state"], np.float32)
-        rewards = np.asarray(episode.rewards, np.float32)
+        inserted = np.flatnonzero(np.asarray(episode.infos["inserted"]))
+        end = int(inserted[0]) if len(inserted) else len(episode.actions)  # transitions kept
+        state = np.asarray(episode.observations["state"][: end + 1], np.float32)
         if config.vision:
-            images = np.asarray(episode.observations["image"])
+            images = np.asarray(episode.observations["image"][: end + 1])
             features, visual_reward = ensemble.features_and_reward(images)
             observations = np.concatenate([state, features], axis=1)
             rewards = visual_reward[1:].astype(np.float32)
         else:
             observations = state
-        positive = bool(np.asarray(episode.infos["positive"])[0])
+            rewards = np.asarray(episode.rewards[:end], np.float32)
+        terminations = np.asarray(episode.terminations[:end], bool)
+        truncations = np.asarray(episode.truncations[:end], bool)
+        if len(inserted):
+            terminations[-1], truncations[-1] = True, False
         episodes.append(
             edriad_agent.DemoEpisode(
                 observations=observations,
-                actions=np.asarray(episode.actions, np.float32),
+                actions=np.asarray(episode.actions[:end], np.float32),
                 rewards=rewards,
-                terminations=np.asarray(episode.terminations, bool),
-                truncations=np.asarray(episode.truncations, bool),
-                positive=positive,
+                terminations=terminations,
+                truncations=truncations,
+                positive=bool(np.asarray(episode.infos["positive"])[0]),
             )
         )
     return episodes

@@ -48,8 +48,13 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     env = make_env(config, ensemble)
     assert env.observation_space.shape == (32,)
     assert all(d.observations.shape[1] == 32 for d in demos)
-    episode = next(iter(dataset.iterate_episodes()))
-    images = np.asarray(episode.observations["image"])
-    np.testing.assert_allclose(demos[0].observations[:, 24:], ensemble.features(images))
-    np.testing.assert_array_equal(demos[0].rewards, ensemble.reward(images)[1:])
+    episode = next(iter(dataset.iterate_episodes()))  # a positive demo
+    inserted_at = int(np.flatnonzero(episode.infos["inserted"])[0])
+    assert inserted_at < len(episode.actions), "the demo holds the plug in after inserting"
+    images = np.asarray(episode.observations["image"][: inserted_at + 1])
+    first = demos[0]
+    assert first.positive and len(first.actions) == inserted_at
+    assert first.terminations[-1] and not first.terminations[:-1].any()
+    np.testing.assert_allclose(first.observations[:, 24:], ensemble.features(images))
+    np.testing.assert_array_equal(first.rewards, ensemble.reward(images)[1:])
     assert sum(d.positive for d in demos) == 3

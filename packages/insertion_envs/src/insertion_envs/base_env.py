@@ -60,6 +60,7 @@ class InsertionEnv(gym.Env, EzPickle):
         image_size: int = 128,
         workspace_half_extent: tuple[float, float, float] = (0.08, 0.08, 0.10),
         max_tilt: float = 0.35,
+        terminate_on_success: bool = True,
         timestep: float = 0.001,
         render_mode: str | None = None,
         render_width: int = 640,
@@ -67,7 +68,8 @@ class InsertionEnv(gym.Env, EzPickle):
     ):
         EzPickle.__init__(
             self, pan_range, tilt_range, compliance, joint_noise, use_camera, image_size,
-            workspace_half_extent, max_tilt, timestep, render_mode, render_width, render_height,
+            workspace_half_extent, max_tilt, terminate_on_success, timestep, render_mode,
+            render_width, render_height,
         )  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -87,6 +89,7 @@ class InsertionEnv(gym.Env, EzPickle):
         self.image_size = int(image_size)
         self.workspace_half_extent = np.asarray(workspace_half_extent, dtype=float)
         self.max_tilt = float(max_tilt)
+        self.terminate_on_success = bool(terminate_on_success)
         self.render_mode = render_mode
 
         self.scene_config = dataclasses.replace(self.scene, timestep=timestep)
@@ -196,7 +199,7 @@ class InsertionEnv(gym.Env, EzPickle):
             terminated_by = self._termination_reason()
         info = self._get_info(terminated_by)
         terminated = terminated_by is not None
-        reward = 1.0 if terminated_by == "success" else 0.0
+        reward = 1.0 if info["is_success"] and terminated_by in ("success", None) else 0.0
         self._needs_reset = terminated
         self._last_obs = obs
         if self.render_mode == "human":
@@ -290,7 +293,7 @@ class InsertionEnv(gym.Env, EzPickle):
         return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
 
     def _termination_reason(self) -> str | None:
-        if self._insertion_state()["is_success"]:
+        if self._insertion_state()["is_success"] and self.terminate_on_success:
             return "success"
         tip, flange = self.plug_tip()
         if np.any(np.abs(tip - SOCKET_OPENING) > self.workspace_half_extent):

@@ -42,7 +42,8 @@ class PegInsertEnv(InsertionEnv):
       the plug tip and the socket (absent with ``use_camera=False``).
 
     ## Rewards
-    Sparse: 1.0 on the step that inserts the plug (ground truth), else 0.0.
+    Sparse: 1.0 on the step that inserts the plug (ground truth), else 0.0. (With
+    ``terminate_on_success=False``, 1.0 on every step the plug is inserted.)
 
     ## Starting State
     Joints at a pose with the plug tip 5 cm above the nominal opening and the plug vertical,
@@ -66,8 +67,10 @@ class PegInsertEnv(InsertionEnv):
     ## Arguments
     ``gym.make("PegInsertRandom-v0", compliance=0.05, joint_noise=0.005, use_camera=True,
     image_size=128, pan_range=(-0.2, 0.2), tilt_range=(-0.05, 0.05),
-    workspace_half_extent=(0.08, 0.08, 0.10), max_tilt=0.35, timestep=0.001,
-    render_mode=None)``. ``Fixed``: pan = tilt = 0; ``LessRandom``: pan +-0.1, tilt +-0.05;
+    workspace_half_extent=(0.08, 0.08, 0.10), max_tilt=0.35, terminate_on_success=True,
+    timestep=0.001, render_mode=None)``. ``terminate_on_success=False`` lets an episode go on
+    after the insertion (recording demos that hold the plug in, for the reward classifiers).
+    ``Fixed``: pan = tilt = 0; ``LessRandom``: pan +-0.1, tilt +-0.05;
     ``Random``: pan +-0.2, tilt +-0.05 (rad).
 
     ## Version History

@@ -27,6 +27,7 @@ def _collect(args: argparse.Namespace) -> int:
         seed=args.seed,
         use_camera=not args.no_images,
         image_compression=args.image_compression,
+        hold_after_success=args.hold,
     )
     stats = demos.storage.metadata.get("collection", {})
     size = dataset_size_bytes(demos.storage.data_path)
@@ -34,7 +35,7 @@ def _collect(args: argparse.Namespace) -> int:
         f"wrote {demos.total_episodes} episodes ({demos.total_steps} steps) to "
         f"{demos.storage.data_path}: {size / 1e6:.1f} MB; positive demonstrator "
         f"{stats.get('positive_success_rate', float('nan')):.0%} successful, mean "
-        f"{stats.get('positive_mean_steps', float('nan')):.1f} steps"
+        f"{stats.get('positive_mean_steps', float('nan')):.1f} steps to insert"
     )
     return 0
 
@@ -93,6 +94,12 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("--seed", type=int, default=0)
     collect.add_argument("--no-images", action="store_true", help="state only (faster)")
     collect.add_argument("--image-compression", choices=("gzip", "jpeg", "none"), default="gzip")
+    collect.add_argument(
+        "--hold",
+        type=int,
+        default=8,
+        help="steps a positive demo holds the plug in after inserting (classifier data)",
+    )
     collect.set_defaults(func=_collect)
 
     show = sub.add_parser("show", help="replay an episode's images to a GIF or video")

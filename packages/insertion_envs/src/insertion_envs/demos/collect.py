@@ -22,23 +22,43 @@ from insertion_envs.demos.recording import DemoRecorder, ImageCompression
 from insertion_envs.demos.scripted import ScriptedInserter
 
 
-def run_episode(env: gym.Env, demonstrator, recorder: DemoRecorder | None, seed: int) -> dict:
-    """Roll out one episode of ``demonstrator`` (reset after ``env.reset``), recording it."""
+def run_episode(
+    env: gym.Env,
+    demonstrator,
+    recorder: DemoRecorder | None,
+    seed: int,
+    hold_after_success: int = 0,
+) -> dict:
+    """Roll out one episode of ``demonstrator`` (reset after ``env.reset``), recording it.
+
+    With ``hold_after_success`` > 0 (and an env made with ``terminate_on_success=False``) the
+    demonstrator goes on for that many steps once the plug is in, as a person would hold it
+    there: the reward classifiers then see more than one inserted image per demo. The last
+    recorded step is marked terminated, as the episode would have been at the insertion."""
     obs, info = env.reset(seed=seed)
     demonstrator.reset()
     if recorder is not None:
         recorder.begin(obs, info)
-    steps, ever_inserted = 0, bool(info["inserted"])
+    steps, ever_inserted, first_inserted = 0, bool(info["inserted"]), None
     while True:
         action = demonstrator(obs)
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         ever_inserted |= bool(info["inserted"])
+        if first_inserted is None and info["inserted"]:
+            first_inserted = steps
+        held = first_inserted is not None and steps - first_inserted >= hold_after_success
+        terminated = terminated or (held and bool(info["inserted"]))
         if recorder is not None:
             recorder.step(action, obs, reward, terminated, truncated, info)
         if terminated or truncated:
             break
-    return {"success": bool(info["is_success"]), "steps": steps, "ever_inserted": ever_inserted}
+    return {
+        "success": bool(info["is_success"]),
+        "steps": steps,
+        "ever_inserted": ever_inserted,
+        "first_inserted": first_inserted,
+    }
 
 
 def collect_demos(
@@ -53,17 +73,21 @@ def collect_demos(
     max_attempts: int = 4,
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    hold_after_success: int = 8,
 ) -> minari.MinariDataset:
     """Collect ``positive`` + ``negative`` scripted demonstrations of ``env_id`` into a new
     Minari dataset at ``out`` (or under ``$MINARI_DATASETS_PATH`` by ``dataset_id``).
 
     The dataset metadata gains ``collection`` stats: attempts, dropped episodes, success rate
-    and mean steps of the positive demonstrator. Raises ``RuntimeError`` when too many
-    positive attempts fail (``max_attempts`` per requested positive).
+    and mean steps (to the insertion) of the positive demonstrator. Positive demos hold the
+    plug in for ``hold_after_success`` steps after the insertion (see :func:`run_episode`);
+    ``infos["inserted"]`` tells where the insertion happened. Raises ``RuntimeError`` when too
+    many positive attempts fail (``max_attempts`` per requested positive).
     """
     from tqdm import tqdm
 
-    env = gym.make(env_id, use_camera=use_camera, **(env_kwargs or {}))
+    kwargs = {"terminate_on_success": hold_after_success == 0, **(env_kwargs or {})}
+    env = gym.make(env_id, use_camera=use_camera, **kwargs)
     dataset_id = dataset_id or f"edriad/{env_id.split(':')[-1].lower()}-demos-v0"
     recorder = DemoRecorder(env, out, dataset_id, image_compression)
     rng = np.random.default_rng(seed)
@@ -81,12 +105,12 @@ def collect_demos(
                     "attempts; the scripted inserter is failing on this env"
                 )
             attempts += 1
-            result = run_episode(env, inserter, recorder, episode_seed)
+            result = run_episode(env, inserter, recorder, episode_seed, hold_after_success)
             episode_seed += 1
             if recorder.finish(True, strategy=inserter.name, seed=episode_seed - 1) is None:
                 dropped["positive_failed"] += 1
             else:
-                kept_steps.append(result["steps"])
+                kept_steps.append(result["first_inserted"])
                 bar.update()
         kept_negative = 0
         while kept_negative < negative:
@@ -110,6 +134,7 @@ def collect_demos(
         "positive_attempts": attempts,
         "positive_success_rate": positive / attempts if attempts else None,
         "positive_mean_steps": float(np.mean(kept_steps)) if kept_steps else None,
+        "hold_after_success": hold_after_success,
         "dropped": dict(dropped),
         "seed": seed,
     }

@@ -92,7 +92,10 @@ class DemoRecorder:
     ):
         if image_compression not in ("gzip", "jpeg", "none"):
             raise ValueError(f"image_compression must be gzip, jpeg or none: {image_compression}")
-        root = Path(out) if out is not None else Path(minari.storage.get_dataset_path(dataset_id))
+        if out is None:
+            root = Path(minari.storage.get_dataset_path(dataset_id))
+        else:
+            root = Path(out).resolve()  # Minari resolves relative paths against its own folder
         if root.exists() and any(root.iterdir()):
             raise FileExistsError(f"dataset folder {root} exists and is not empty")
         root.mkdir(parents=True, exist_ok=True)
