@@ -90,13 +90,18 @@ def bench_training(train_steps: int, batch_size: int) -> dict:
     rng = np.random.default_rng(0)
     images = torch.from_numpy(rng.integers(0, 256, (512, 128, 128, 3), dtype=np.uint8))
     labels = rng.random(512) < 0.4
-    cfg = TrainConfig(steps=5, batch_size=batch_size)
-    train_model(images, labels, cfg, seed=0, progress=False)  # warm-up
     cfg = TrainConfig(steps=train_steps, batch_size=batch_size)
-    t0 = time.perf_counter()
-    train_model(images, labels, cfg, seed=0, progress=False)
-    dt = time.perf_counter() - t0
+    prev = torch.get_num_threads()
+    torch.set_num_threads(cfg.num_threads or prev)  # as train_ensemble does
+    try:
+        train_model(images, labels, TrainConfig(steps=5, batch_size=batch_size), 0, False)
+        t0 = time.perf_counter()
+        train_model(images, labels, cfg, seed=0, progress=False)
+        dt = time.perf_counter() - t0
+    finally:
+        torch.set_num_threads(prev)
     return {
+        "torch_threads": cfg.num_threads,
         "steps": train_steps,
         "batch_size": batch_size,
         "seconds": dt,
@@ -122,7 +127,8 @@ def main() -> int:
             "platform": platform.platform(),
             "processor": platform.processor(),
             "torch": torch.__version__,
-            "torch_threads": torch.get_num_threads(),
+            "torch_threads_default": torch.get_num_threads(),
+            "inference_threads": 1,
         },
         "wrapper_overhead_ms": bench_wrapper(ens, a.steps, a.num_envs),
         "training": bench_training(a.train_steps, a.batch_size),

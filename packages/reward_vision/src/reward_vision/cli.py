@@ -12,8 +12,6 @@ import json
 import sys
 from pathlib import Path
 
-import torch
-
 from .data import DataError, load_data
 from .ensemble import ModelDirError, RewardEnsemble
 from .evaluation import evaluate
@@ -48,8 +46,6 @@ def print_metrics(m: dict) -> None:
 
 
 def cmd_train(a: argparse.Namespace) -> int:
-    if a.threads:
-        torch.set_num_threads(a.threads)
     data = load_data(a.data, a.kind)
     cfg = TrainConfig(
         steps=a.steps,
@@ -59,6 +55,7 @@ def cmd_train(a: argparse.Namespace) -> int:
         val_fraction=a.val_fraction,
         split_seed=a.split_seed,
         balanced=not a.uniform,
+        num_threads=a.threads or None,
     )
     print(
         f"{len(data)} images ({int(data.inserted.sum())} inserted) in "
@@ -83,6 +80,13 @@ def cmd_eval(a: argparse.Namespace) -> int:
         val = ens.config.get("val_episodes")
         if not val:
             raise DataError(f"{a.model}/config.json records no held-out episodes; use --split all")
+        trained_on = ens.config.get("data_source")
+        if trained_on and trained_on != data.source:
+            print(
+                f"note: the model was trained on {trained_on}, this is {data.source}; "
+                "--split val selects the held-out episode ids of the training data",
+                file=sys.stderr,
+            )
         if not set(val) <= set(data.episode_ids.tolist()):
             raise DataError("the held-out episodes of the model are not all in this data")
         data = data.select_episodes(val)
@@ -127,7 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--val-fraction", type=float, default=d.val_fraction)
     t.add_argument("--split-seed", type=int, default=d.split_seed)
     t.add_argument("--uniform", action="store_true", help="uniform, not class-balanced, batches")
-    t.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    t.add_argument(
+        "--threads", type=int, default=d.num_threads, help="torch threads (0: torch's default)"
+    )
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(func=cmd_train)
 

@@ -122,6 +122,7 @@ class RewardEnsemble:
         threshold_logit: float = DEFAULT_THRESHOLD_LOGIT,
         config: dict[str, Any] | None = None,
         device: str | torch.device = "cpu",
+        num_threads: int | None = 1,
     ) -> None:
         if not models:
             raise ValueError("need at least one model")
@@ -133,6 +134,7 @@ class RewardEnsemble:
         self.threshold_logit = float(threshold_logit)
         self.config = dict(config or {})
         self.device = torch.device(device)
+        self.num_threads = num_threads
         self.fused = FusedEnsemble(self.models).to(self.device).eval()
 
     # ------------------------------------------------------------------ inference
@@ -166,8 +168,23 @@ class RewardEnsemble:
         return images
 
     def predict(self, images: np.ndarray) -> Prediction:
-        """One batched forward of all models."""
+        """One batched forward of all models.
+
+        Runs with ``num_threads`` torch threads (1 by default, restored afterwards): this network
+        is small, and on a busy 2-core CPU one thread was ~50x faster for one image (0.6 ms against
+        47 ms with 2 threads contending with other processes). ``None`` keeps torch's setting.
+        """
         images = self.check_images(images)
+        n, prev = self.num_threads, torch.get_num_threads()
+        if n is None or n == prev:
+            return self._predict(images)
+        torch.set_num_threads(n)
+        try:
+            return self._predict(images)
+        finally:
+            torch.set_num_threads(prev)
+
+    def _predict(self, images: np.ndarray) -> Prediction:
         with torch.inference_mode():
             x = torch.from_numpy(np.ascontiguousarray(images)).to(self.device)
             x = x.permute(0, 3, 1, 2).float().div_(255.0)
@@ -227,7 +244,12 @@ class RewardEnsemble:
         return model_dir
 
     @classmethod
-    def load(cls, model_dir: str | Path, device: str | torch.device = "cpu") -> RewardEnsemble:
+    def load(
+        cls,
+        model_dir: str | Path,
+        device: str | torch.device = "cpu",
+        num_threads: int | None = 1,
+    ) -> RewardEnsemble:
         """Load a model directory, verifying format version, files and checksums."""
         model_dir = Path(model_dir)
         cfg_path = model_dir / CONFIG_NAME
@@ -269,4 +291,5 @@ class RewardEnsemble:
             except RuntimeError as e:
                 raise ModelDirError(f"{path} does not match the architecture in config: {e}") from e
             models.append(model)
-        return cls(models, float(config.get("threshold_logit", 2.0)), config, device)
+        threshold = float(config.get("threshold_logit", DEFAULT_THRESHOLD_LOGIT))
+        return cls(models, threshold, config, device, num_threads)

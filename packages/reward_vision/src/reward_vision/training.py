@@ -58,6 +58,10 @@ class TrainConfig:
     """The paper's architecture."""
     log_every: int = 50
     """Steps between progress-bar updates of the loss terms."""
+    num_threads: int | None = 1
+    """Torch threads while training (restored afterwards); None keeps torch's setting. One thread
+    was 2-3x faster than two on this project's shared 2-core machine (145-200 ms against 380-520
+    ms per step with other jobs running)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -147,13 +151,19 @@ def train_ensemble(
     if not train.inserted.any() or train.inserted.all():
         raise DataError("training episodes need both inserted and not-inserted images")
     images = torch.from_numpy(train.images)
+    prev_threads = torch.get_num_threads()
+    if config.num_threads:
+        torch.set_num_threads(config.num_threads)
     t0 = time.perf_counter()
     models, history = [], []
-    for k, seed in enumerate(config.seeds):
-        desc = f"model {k + 1}/{len(config.seeds)} (seed {seed})"
-        model, hist = train_model(images, train.inserted, config, seed, progress, desc)
-        models.append(model)
-        history.append(hist)
+    try:
+        for k, seed in enumerate(config.seeds):
+            desc = f"model {k + 1}/{len(config.seeds)} (seed {seed})"
+            model, hist = train_model(images, train.inserted, config, seed, progress, desc)
+            models.append(model)
+            history.append(hist)
+    finally:
+        torch.set_num_threads(prev_threads)
     seconds = time.perf_counter() - t0
     n_images = len(config.seeds) * config.steps * config.batch_size * 2
     ensemble = RewardEnsemble(models, config.threshold_logit)
