@@ -140,8 +140,7 @@ def main() -> None:
     reference = ReferenceLearner(learner)
     # (1) gradients and losses of one update, relative to each tensor's largest entry
     b0 = rb.sample(config.batch_size, rng)
-    total, vec = learner.compute_losses(b0, ENV_STEPS)
-    total.backward()
+    vec = learner.compute_gradients(b0, ENV_STEPS)  # the exact path of Learner.update
     ref_cg, ref_ag, (ref_cl, ref_al) = reference.gradients(b0, ENV_STEPS)
     mine = [p.grad for p in learner.critic.parameters()] + [
         p.grad for p in learner.actor.parameters()

@@ -160,3 +160,38 @@ def test_bfloat16_update_is_close_to_float32():
     va, vb = a.update(batch, 1000), b.update(batch, 1000)
     assert torch.isfinite(vb).all()
     torch.testing.assert_close(va, vb, atol=0.05, rtol=0.05)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{}, {"use_bc": False}, {"use_classification": False, "use_progress": False}],
+)
+def test_hand_written_backward_equals_autograd(changes):
+    from edriad_agent.fused import fused_update_gradients
+
+    learner = make_learner(**changes)
+    batch = make_replay().sample(64, np.random.default_rng(8))
+    s = 300
+    w_demo, w_ac = learner.weights(s)
+    total, vec_auto = learner.compute_losses(batch, s)
+    total.backward()
+    auto = grads(learner.actor) + grads(learner.critic)
+    vec_fused = fused_update_gradients(learner, batch, w_demo, w_ac)
+    fused = grads(learner.actor) + grads(learner.critic)
+    torch.testing.assert_close(vec_fused, vec_auto, atol=1e-6, rtol=1e-5)
+    for a, f in zip(auto, fused, strict=True):
+        torch.testing.assert_close(f, a, atol=1e-7, rtol=1e-4)
+
+
+def test_update_survives_callers_zero_grad_set_to_none():
+    learner = make_learner()
+    naive = NaiveLearner(learner)
+    rb, rng = make_replay(), np.random.default_rng(9)
+    for _ in range(3):
+        learner.actor.zero_grad(set_to_none=True)
+        learner.critic.zero_grad(set_to_none=True)
+        batch = rb.sample(64, rng)
+        learner.update(batch, 1000)
+        naive.update(batch, 1000)
+    for p, q in zip(learner.critic.parameters(), naive.critic.parameters(), strict=True):
+        torch.testing.assert_close(p, q, atol=2e-5, rtol=1e-4)

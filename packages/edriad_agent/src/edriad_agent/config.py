@@ -131,6 +131,9 @@ class EDRIADConfig:
     """``float32``, or ``bfloat16``: learning updates under CPU autocast (faster with AMX)."""
     torch_threads: int = 0
     """Intra-op threads of torch; 0 = the number of CPU cores available to the process."""
+    fused_update: bool = True
+    """Use the hand-written backward (``fused.py``) for float32 distributional updates; False:
+    autograd for every update. Same gradients up to float rounding."""
     tune_allocator: bool = True
     """Raise glibc's mmap threshold (process-wide, Linux only) so the update's large temporary
     buffers are reused from the heap instead of being mapped and page-faulted on every update."""

@@ -10,7 +10,9 @@ One update on a batch, with S = environment steps so far (paper, Summary of loss
 Both losses use the parameters from before the update (as in DDPG/D4PG); the critic's weights get
 no gradient from L_AC and the actor none from L_critic. For speed the critic is evaluated once on
 the stacked batch [(s, a); (s, pi(s))] (``Critic.forward_pair``), both losses are
-backpropagated together in one backward pass, and fused Adam steps both networks. Targets are
+backpropagated together in one backward pass, and fused Adam steps both networks. In float32
+with the distributional critic the update uses the hand-written backward of ``fused.py`` (same
+gradients, no autograd bookkeeping); ``fused_update=False`` keeps autograd throughout. Targets are
 copied from the online networks every ``target_update_period`` updates.
 """
 
@@ -27,6 +29,7 @@ from torch import Tensor
 
 from edriad_agent import losses
 from edriad_agent.config import EDRIADConfig
+from edriad_agent.fused import fused_update_gradients
 from edriad_agent.networks import Actor, Critic
 from edriad_agent.replay import Batch
 from edriad_agent.schedule import ac_weight, demo_weight
@@ -80,6 +83,26 @@ def tune_cpu_allocator() -> bool:
     return ok
 
 
+def _flatten(module: torch.nn.Module) -> tuple[torch.nn.Parameter, Tensor, list]:
+    """Make ``module``'s parameters and their ``.grad`` views into two flat buffers."""
+    params = list(module.parameters())
+    total = sum(p.numel() for p in params)
+    flat = torch.empty(total)
+    grad = torch.zeros(total)
+    offset = 0
+    views = []
+    for p in params:
+        k = p.numel()
+        flat[offset : offset + k].copy_(p.detach().reshape(-1))
+        p.data = flat[offset : offset + k].view_as(p)
+        p.grad = grad[offset : offset + k].view_as(p)
+        views.append((p, p.grad))
+        offset += k
+    flat_param = torch.nn.Parameter(flat, requires_grad=params[0].requires_grad)
+    flat_param.grad = grad
+    return flat_param, grad, views
+
+
 def _adam(params, lr: float, config: EDRIADConfig) -> torch.optim.Adam:
     betas = (config.adam_beta1, config.adam_beta2)
     try:
@@ -109,8 +132,21 @@ class Learner:
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = _adam(self.actor.parameters(), config.actor_lr, config)
-        self.critic_opt = _adam(self.critic.parameters(), config.critic_lr, config)
+        # each network's parameters (and gradients) are views into one flat buffer, so the
+        # optimiser and the target copies are one kernel each
+        self._actor_flat, self._actor_grad, actor_views = _flatten(self.actor)
+        self._critic_flat, self._critic_grad, critic_views = _flatten(self.critic)
+        self._grad_views = actor_views + critic_views
+        self._target_actor_flat, _, _ = _flatten(self.target_actor)
+        self._target_critic_flat, _, _ = _flatten(self.target_critic)
+        self.actor_opt = _adam([self._actor_flat], config.actor_lr, config)
+        self.critic_opt = _adam([self._critic_flat], config.critic_lr, config)
+        self._fused = (
+            config.fused_update
+            and config.precision == "float32"
+            and config.distributional
+            and not config.bc_only
+        )
         self.atoms = torch.linspace(config.v_min, config.v_max, config.num_atoms)
         offset = torch.zeros(obs_dim) if obs_offset is None else torch.as_tensor(obs_offset)
         scale = torch.ones(obs_dim) if obs_scale is None else torch.as_tensor(obs_scale)
@@ -130,11 +166,17 @@ class Learner:
             return 1.0, 0.0
         return demo_weight(env_steps, c.lambda_e), ac_weight(env_steps, c.lambda_ac, c.ac_ramp)
 
+    def attach_grads(self) -> None:
+        """Point every parameter's ``.grad`` at its slice of the flat gradient buffer (undoes a
+        ``zero_grad(set_to_none=True)`` by a caller, which would detach them)."""
+        for p, view in self._grad_views:
+            if p.grad is not view:
+                p.grad = view
+
     def update_targets(self) -> None:
         with torch.no_grad():
-            for net, target in ((self.actor, self.target_actor), (self.critic, self.target_critic)):
-                for p, tp in zip(net.parameters(), target.parameters(), strict=True):
-                    tp.copy_(p)
+            self._target_actor_flat.copy_(self._actor_flat)
+            self._target_critic_flat.copy_(self._critic_flat)
 
     def _autocast_ctx(self):
         if self._autocast:
@@ -213,18 +255,30 @@ class Learner:
         vec = torch.stack([td, cls, prog, bc, ac, critic_loss, actor_loss, q_mean])
         return total, vec.detach().float()
 
+    def compute_gradients(self, batch: Batch, env_steps: int) -> Tensor:
+        """Write the update's gradients into the parameters' ``.grad`` (no optimiser step);
+        returns the metric vector. This is the first half of :meth:`update`."""
+        w_demo, w_ac = self.weights(env_steps)
+        self.attach_grads()
+        if self._fused and w_ac != 0.0:
+            return fused_update_gradients(self, batch, w_demo, w_ac)
+        self._actor_grad.zero_()
+        self._critic_grad.zero_()
+        total, vec = self.compute_losses(batch, env_steps)
+        total.backward()
+        return vec
+
     def update(self, batch: Batch, env_steps: int) -> Tensor:
         """One learning update; returns the metric vector (see :data:`METRIC_NAMES`)."""
-        total, vec = self.compute_losses(batch, env_steps)
-        self.actor_opt.zero_grad(set_to_none=True)
-        self.critic_opt.zero_grad(set_to_none=True)
-        total.backward()
-        if self.actor.layers[0].weight.grad is not None:
+        c = self.config
+        vec = self.compute_gradients(batch, env_steps)
+        w_ac = self.weights(env_steps)[1]
+        if c.bc_only or c.use_bc or w_ac != 0.0:
             self.actor_opt.step()
-        if not self.config.bc_only:
+        if not c.bc_only:
             self.critic_opt.step()
         self.num_updates += 1
-        if self.num_updates % self.config.target_update_period == 0:
+        if self.num_updates % c.target_update_period == 0:
             self.update_targets()
         return vec
 

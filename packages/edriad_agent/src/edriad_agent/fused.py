@@ -1,0 +1,136 @@
+"""The learning update with a hand-written backward pass (float32, distributional critic).
+
+Same mathematics as :meth:`edriad_agent.learning.Learner.compute_losses` followed by autograd's
+backward (tests and ``benchmarks/learner_speed.py`` check that the gradients agree to float
+rounding); it only removes the autograd engine's bookkeeping and computes nothing that is not
+needed: the critic's weight gradients from the (s, a) half of the stacked batch only, the input
+gradient of the critic's first layer for the action columns of the (s, pi(s)) half only, no input
+gradient into the observations. Gradients are written straight into the parameters' ``.grad``
+buffers (``out=``).
+
+Gradients of the losses with respect to the critic's outputs (B = batch size):
+
+- value logits, (s, a) half: ``(softmax - target) / B`` (KL / cross-entropy; target sums to 1)
+- value logits, (s, pi) half: ``-w_ac / B * p * (z - Q)`` (from L_AC = -mean sum p z)
+- classification logit: ``w_demo * lambda_c * expert * (sigmoid - positive) / B``
+- progress: ``w_demo * lambda_p * 2 * positive * (C^p - chi) / B``
+- and into the actor's output: ``w_demo * lambda_BC * 2 * expert * positive * (pi - a) / B``
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from edriad_agent import losses
+from edriad_agent.replay import Batch
+
+_relu_backward = torch.ops.aten.threshold_backward
+
+
+def _mlp_forward(layers, x: Tensor, keep: list[Tensor] | None = None) -> Tensor:
+    """ReLU MLP without the output nonlinearity; ``keep`` collects the hidden activations."""
+    h = x
+    for layer in layers[:-1]:
+        h = torch.addmm(layer.bias, h, layer.weight.t()).clamp_min_(0.0)
+        if keep is not None:
+            keep.append(h)
+    last = layers[-1]
+    return torch.addmm(last.bias, h, last.weight.t())
+
+
+@torch.no_grad()
+def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) -> Tensor:
+    """Write d(L_critic + L_actor)/d(params) into ``.grad``; return the metric vector."""
+    c = learner.config
+    actor, critic = learner.actor, learner.critic
+    atoms = learner.atoms
+    num_atoms = atoms.shape[0]
+    n, d = batch.obs.shape
+    inv_n = 1.0 / n
+    obs = learner.normalize(batch.obs)
+    next_obs = learner.normalize(batch.next_obs)
+    action = batch.action
+
+    # target distribution
+    next_action = torch.tanh(_mlp_forward(learner.target_actor.layers, next_obs))
+    next_out = _mlp_forward(learner.target_critic.layers, torch.cat([next_obs, next_action], 1))
+    next_probs = F.softmax(next_out[:, :num_atoms], dim=-1)
+    discounts = c.discount * (1.0 - batch.terminated)
+    target = losses.categorical_projection(next_probs, batch.reward, discounts, atoms)
+
+    # actor forward
+    actor_acts: list[Tensor] = [obs]
+    pi = torch.tanh(_mlp_forward(actor.layers, obs, actor_acts))
+
+    # critic forward on [(s, a); (s, pi)], observation part of the first layer computed once
+    first = critic.layers[0]
+    w_obs, w_act = first.weight[:, :d], first.weight[:, d:]
+    base = torch.addmm(first.bias, obs, w_obs.t())
+    z = base.new_empty((2 * n, first.weight.shape[0]))
+    torch.addmm(base, action, w_act.t(), out=z[:n])
+    torch.addmm(base, pi, w_act.t(), out=z[n:])
+    z.clamp_min_(0.0)
+    critic_acts = [z]
+    for layer in critic.layers[1:-1]:
+        z = torch.addmm(layer.bias, z, layer.weight.t()).clamp_min_(0.0)
+        critic_acts.append(z)
+    last = critic.layers[-1]
+    out = torch.addmm(last.bias, z, last.weight.t())
+    logits = out[:, :num_atoms]
+    probs = F.softmax(logits, dim=-1)
+    q = probs @ atoms
+
+    # loss values (for the metrics) and gradients with respect to the outputs
+    dout = torch.zeros_like(out)
+    log_p = F.log_softmax(logits[:n], dim=-1)
+    td = (torch.xlogy(target, target) - target * log_p).sum(-1).mean()
+    dout[:n, :num_atoms] = (probs[:n] - target) * inv_n
+    zero = td.new_zeros(())
+    expert, positive = batch.expert, batch.positive
+    cls = prog = bc = zero
+    if c.use_classification:
+        cl = out[:n, num_atoms]
+        cls = losses.classification_loss(cl, positive, expert, c.lambda_c)
+        dout[:n, num_atoms] = (
+            (w_demo * c.lambda_c * inv_n) * expert * (torch.sigmoid(cl) - positive)
+        )
+    if c.use_progress:
+        err = out[:n, num_atoms + 1] - batch.progress
+        prog = c.lambda_p * (positive * err * err).mean()
+        dout[:n, num_atoms + 1] = (2.0 * w_demo * c.lambda_p * inv_n) * positive * err
+    q_pi = q[n:]
+    ac = -q_pi.mean()
+    dout[n:, :num_atoms] = (-w_ac * inv_n) * probs[n:] * (atoms - q_pi[:, None])
+
+    # critic backward: weight gradients from the (s, a) half only
+    g = dout
+    layers = critic.layers
+    for i in range(len(layers) - 1, 0, -1):
+        layer, h = layers[i], critic_acts[i - 1]
+        torch.mm(g[:n].t(), h[:n], out=layer.weight.grad)
+        torch.sum(g[:n], 0, out=layer.bias.grad)
+        g = _relu_backward(g.mm(layer.weight), h, 0.0)
+    torch.mm(g[:n].t(), torch.cat([obs, action], 1), out=first.weight.grad)
+    torch.sum(g[:n], 0, out=first.bias.grad)
+    dpi = g[n:].mm(w_act)
+
+    # actor backward: L_AC through the critic, plus L_BC
+    if c.use_bc:
+        diff = pi - action
+        mask = expert * positive
+        bc = c.lambda_bc * (mask * (diff * diff).sum(-1)).mean()
+        dpi.addcmul_(diff, mask[:, None], value=2.0 * w_demo * c.lambda_bc * inv_n)
+    g = dpi * (1.0 - pi * pi)
+    alayers = actor.layers
+    for i in range(len(alayers) - 1, -1, -1):
+        layer, h = alayers[i], actor_acts[i]
+        torch.mm(g.t(), h, out=layer.weight.grad)
+        torch.sum(g, 0, out=layer.bias.grad)
+        if i > 0:
+            g = _relu_backward(g.mm(layer.weight), h, 0.0)
+
+    critic_loss = td + w_demo * (cls + prog)
+    actor_loss = w_ac * ac + w_demo * bc
+    return torch.stack([td, cls, prog, bc, ac, critic_loss, actor_loss, q[:n].mean()])
