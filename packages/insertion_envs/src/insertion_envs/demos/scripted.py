@@ -38,12 +38,15 @@ class PoseNoise:
         position_max: the lateral error is clipped to this radius (m).
         height_std: std (m) of the error along the socket axis.
         axis_std: std (rad) of the error of the believed socket axis, per tilt direction.
+        yaw_std: std (rad) of the error of the believed turn of the socket about its axis
+            (used only for parts that are not round, such as the clip).
     """
 
     position_std: float = 0.001
     position_max: float = 0.002
     height_std: float = 0.001
     axis_std: float = 0.005
+    yaw_std: float = 0.01
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Lateral-and-height error (3,), socket frame; axis tilt error (2,), rad."""
@@ -65,12 +68,43 @@ def believed_socket(
     return position, axis / np.linalg.norm(axis)
 
 
-def socket_basis(axis: np.ndarray) -> np.ndarray:
-    """Columns x, y, z: an orthonormal frame with z along ``axis`` (the lateral plane is x-y)."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, axis)
+def socket_basis(axis: np.ndarray, socket_x: np.ndarray | None = None) -> np.ndarray:
+    """Columns x, y, z: an orthonormal frame with z along ``axis`` (the lateral plane is x-y);
+    given ``socket_x``, x is that direction made square to the axis (the socket's own frame)."""
+    if socket_x is None:
+        helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(helper, axis)
+    else:
+        x = socket_x - axis * (socket_x @ axis)
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(axis, x), axis])
+
+
+def is_keyed(env: InsertionEnv) -> bool:
+    """Whether the plug must be turned with the socket about its axis (not round: the clip)."""
+    return not getattr(env, "symmetric_about_axis", True)
+
+
+def believed_socket_x(env: InsertionEnv, axis: np.ndarray, yaw_error: float) -> np.ndarray | None:
+    """The believed x axis of a keyed socket (the true one turned by ``yaw_error`` about the
+    believed ``axis``), or None for a round one (the plug keeps its start orientation)."""
+    if not is_keyed(env):
+        return None
+    _, frame = env.socket_frame()
+    x = frame[:, 0] - axis * (frame[:, 0] @ axis)
+    x /= np.linalg.norm(x)
+    return np.cos(yaw_error) * x + np.sin(yaw_error) * np.cross(axis, x)
+
+
+#: Per-task defaults of :class:`ScriptedInserter` (by env class name), over the constructor's.
+#: The clip needs a firmer push than the peg, in the descent as in the insertion: its barbs
+#: must bend the prongs to ride over the lips (the privileged controller's 5 mm lead at gain 4,
+#: 20 mm/s, is what snaps it in; here the servo gain is 2, so a 10 mm lead and a 20 mm/s cap).
+#: Pushed as gently as the peg, prongs that went straight into their holes stall on the lips,
+#: which the descent takes for the socket face, and the search then drags them about.
+TASK_DEFAULTS: dict[str, dict[str, float]] = {
+    "ClipInsertEnv": {"insert_lead": 0.010, "insert_speed": 0.02, "descend_speed": 0.02},
+}
 
 
 class ScriptedInserter:
@@ -101,6 +135,11 @@ class ScriptedInserter:
         insert_lead: during the insertion the target runs this far (m) ahead of the tip.
         contact_motion: a tip moving less than this (m) per step along the axis while
             commanded down is taken to be resting on something.
+
+    Parameters left at None take the task's value from :data:`TASK_DEFAULTS` (keyed by the env
+    class), else the peg's (``_TUNED``). For a part that is not round (the clip) the believed
+    socket frame also has a turn about the axis, the true one plus ``noise.yaw_std``, and the
+    plug is turned with it.
     """
 
     name = "insert"
@@ -112,20 +151,28 @@ class ScriptedInserter:
         noise: PoseNoise | None = None,
         approach_height: float = 0.006,
         approach_speed: float = 0.03,
-        descend_speed: float = 0.01,
+        descend_speed: float | None = None,
         search_speed: float = 0.01,
         spiral_pitch: float = 0.0018,
-        press_depth: float = 0.002,
-        drop_depth: float = 0.0004,
-        insert_lead: float = 0.006,
-        contact_motion: float = 0.0003,
-        below_belief: float = 0.004,
-        centring_compliance: float = 0.002,
-        seated_depth: float = 0.0025,
-        insert_speed: float = 0.015,
-        max_centring_step: float = 0.0004,
-        patience: int = 3,
+        press_depth: float | None = None,
+        drop_depth: float | None = None,
+        insert_lead: float | None = None,
+        contact_motion: float | None = None,
+        below_belief: float | None = None,
+        centring_compliance: float | None = None,
+        seated_depth: float | None = None,
+        insert_speed: float | None = None,
+        max_centring_step: float | None = None,
+        patience: int | None = None,
     ):
+        given = {k: v for k, v in locals().items() if k in _TUNED and v is not None}
+        params = {**_TUNED, **TASK_DEFAULTS.get(type(env).__name__, {}), **given}
+        descend_speed = params["descend_speed"]
+        press_depth, drop_depth = params["press_depth"], params["drop_depth"]
+        insert_lead, contact_motion = params["insert_lead"], params["contact_motion"]
+        below_belief, centring_compliance = params["below_belief"], params["centring_compliance"]
+        seated_depth, insert_speed = params["seated_depth"], params["insert_speed"]
+        max_centring_step, patience = params["max_centring_step"], int(params["patience"])
         self.env = env
         self.rng = rng if rng is not None else np.random.default_rng()
         self.noise = noise if noise is not None else PoseNoise()
@@ -147,8 +194,12 @@ class ScriptedInserter:
         position_error, axis_error = self.noise.sample(self.rng)
         self.position_error, self.axis_error = position_error, axis_error
         self.centre, axis = believed_socket(self.env, position_error, axis_error)
-        self.basis = socket_basis(axis)
-        self.orientation = aligned_orientation(axis)
+        self.yaw_error = (
+            float(self.rng.normal(0.0, self.noise.yaw_std)) if is_keyed(self.env) else 0.0
+        )
+        socket_x = believed_socket_x(self.env, axis, self.yaw_error)
+        self.basis = socket_basis(axis, socket_x)
+        self.orientation = aligned_orientation(axis, socket_x)
         self.phase = "approach"
         self._last_height: float | None = None
         self._surface = 0.0
@@ -263,6 +314,22 @@ class ScriptedInserter:
         depth = self._surface - self.press_depth
         self._last_target = np.array([radius * np.cos(angle), radius * np.sin(angle), depth])
         return self._last_target
+
+
+#: The constructor's defaults of the tuned parameters (the peg's), before ``TASK_DEFAULTS``.
+_TUNED: dict[str, float] = {
+    "descend_speed": 0.01,
+    "press_depth": 0.002,
+    "drop_depth": 0.0004,
+    "insert_lead": 0.006,
+    "contact_motion": 0.0003,
+    "below_belief": 0.004,
+    "centring_compliance": 0.002,
+    "seated_depth": 0.0025,
+    "insert_speed": 0.015,
+    "max_centring_step": 0.0004,
+    "patience": 3,
+}
 
 
 def _joint_torque(observation) -> np.ndarray | None:
