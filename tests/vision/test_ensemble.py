@@ -105,3 +105,13 @@ def test_weights_of_another_architecture(tmp_path):
 def test_bad_images(bad, match):
     with pytest.raises(ImageInputError, match=match):
         constant_ensemble(3.0, 3.0).reward(bad)
+
+
+def test_predict_restores_torch_threads(images):
+    import torch
+
+    before = torch.get_num_threads()
+    ens = constant_ensemble(3.0, 3.0)
+    assert ens.num_threads == 1
+    ens.reward(images)
+    assert torch.get_num_threads() == before
