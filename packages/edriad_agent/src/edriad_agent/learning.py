@@ -103,6 +103,30 @@ def _flatten(module: torch.nn.Module) -> tuple[torch.nn.Parameter, Tensor, list]
     return flat_param, grad, views
 
 
+def _adam_step(opt: torch.optim.Adam) -> None:
+    """``opt.step()`` for a fused Adam over one flat parameter, calling the fused kernel directly
+    (the same kernel ``step`` runs, without its per-call Python bookkeeping). Falls back to
+    ``opt.step()`` for the first step (which creates the state) or any other optimiser."""
+    group = opt.param_groups[0]
+    state = opt.state.get(group["params"][0]) if len(group["params"]) == 1 else None
+    if not state or not group.get("fused") or group["amsgrad"] or group["maximize"]:
+        opt.step()
+        return
+    p = group["params"][0]
+    state["step"].add_(1)
+    beta1, beta2 = group["betas"]
+    try:
+        torch._fused_adam_(
+            [p], [p.grad], [state["exp_avg"]], [state["exp_avg_sq"]], [], [state["step"]],
+            amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
+            weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+            grad_scale=None, found_inf=None,
+        )  # fmt: skip
+    except (AttributeError, TypeError, RuntimeError):  # pragma: no cover - other torch builds
+        state["step"].sub_(1)
+        opt.step()
+
+
 def _adam(params, lr: float, config: EDRIADConfig) -> torch.optim.Adam:
     betas = (config.adam_beta1, config.adam_beta2)
     try:
@@ -274,9 +298,9 @@ class Learner:
         vec = self.compute_gradients(batch, env_steps)
         w_ac = self.weights(env_steps)[1]
         if c.bc_only or c.use_bc or w_ac != 0.0:
-            self.actor_opt.step()
+            _adam_step(self.actor_opt)
         if not c.bc_only:
-            self.critic_opt.step()
+            _adam_step(self.critic_opt)
         self.num_updates += 1
         if self.num_updates % c.target_update_period == 0:
             self.update_targets()
