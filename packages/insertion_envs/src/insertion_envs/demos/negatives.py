@@ -13,11 +13,20 @@ something:
 * ``tilt_jam``: comes in tilted 0.12-0.2 rad and pushes, so the plug wedges on the rim;
 * ``hover``: hesitates above the socket and never commits to touching it.
 
-Clip strategies (one prong only, misaligned prongs) come with the clip envs.
+The clip (``ClipInsert*``) keeps ``hover`` and ``tilt_jam`` as they are, and has its own
+``miss_probe`` (a wider miss: a prong is 4 mm across) and ``stop_short`` (barbs on the lips, not
+past them), plus:
 
-A guard makes "never succeeds" hold by construction: it reads the true insertion depth (a
-scripted demonstrator may) and, past ``GUARD_DEPTH``, pulls the plug back out. The recording
-then checks the ground truth on every step anyway.
+* ``one_prong``: rolls the clip 0.13-0.16 rad about the housing's x axis (one prong lower than
+  the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
+  the lower prong snaps in, the higher one stays on its lip;
+* ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
+  the prongs land beside their holes, and pushed there.
+
+A guard makes "never succeeds" hold by construction: it reads the true depth (a scripted
+demonstrator may) and, past a per-task limit (the peg tip ``GUARD_DEPTH`` in; the clip's
+shallower prong tip ``CLIP_GUARD_DEPTH`` in, 1 mm before its barb would catch), pulls the plug
+back out. The recording then checks the ground truth on every step anyway.
 """
 
 from __future__ import annotations
@@ -25,13 +34,24 @@ from __future__ import annotations
 import numpy as np
 
 from insertion_envs.base_env import InsertionEnv
+from insertion_envs.clip_env import CATCH_MARGIN, CLIP, HOUSING
+from insertion_envs.clip_parts import PRONG_SIDES
 from insertion_envs.controllers import aligned_orientation
-from insertion_envs.demos.scripted import PoseNoise, believed_socket, socket_basis
+from insertion_envs.demos.scripted import (
+    PoseNoise,
+    believed_socket,
+    believed_socket_x,
+    is_keyed,
+    socket_basis,
+)
 from insertion_envs.demos.teleop import CartesianTeleop, pose_twist
 from insertion_envs.peg_env import SUCCESS_DEPTH
 
 #: Past this true depth (m) the guard retracts: 5 mm short of counting as inserted.
 GUARD_DEPTH = SUCCESS_DEPTH - 0.005
+#: A clip prong is seated with its tip about 4.7 mm in (barb catch 2.5 mm above the tip, below
+#: the 2 mm lip); past this depth of the *shallower* prong tip (1 mm short) the guard retracts.
+CLIP_GUARD_DEPTH = HOUSING.lip_thickness + CATCH_MARGIN + CLIP.barb_height - 0.001
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -67,8 +87,10 @@ class NegativeDemonstrator:
         """Draw this episode's belief and strategy parameters (call after ``env.reset``)."""
         position_error, axis_error = self.noise.sample(self.rng)
         self.centre, axis = believed_socket(self.env, position_error, axis_error)
-        self.basis = socket_basis(axis)
-        self.orientation = aligned_orientation(axis)
+        yaw_error = float(self.rng.normal(0.0, self.noise.yaw_std)) if is_keyed(self.env) else 0.0
+        socket_x = believed_socket_x(self.env, axis, yaw_error)
+        self.basis = socket_basis(axis, socket_x)
+        self.orientation = aligned_orientation(axis, socket_x)
         self.phase, self.t = "approach", 0
         self._setup()
 
@@ -85,15 +107,41 @@ class NegativeDemonstrator:
         tip, _ = self.env.plug_tip()
         return float(-(frame.T @ (tip - opening))[2])
 
+    def guard_margin(self) -> float:
+        """How much further in (m, ground truth) the plug tip may go before the guard: the
+        peg's tip to ``GUARD_DEPTH``; for the clip, the shallower prong tip to
+        ``CLIP_GUARD_DEPTH`` (the deeper one may be seated)."""
+        if not is_keyed(self.env):
+            return GUARD_DEPTH - self.true_depth()
+        opening, frame = self.env.socket_frame()
+        depths = [
+            -(frame.T @ (self.env.data.site(f"prong_{name}_tip").xpos - opening))[2]
+            for name in PRONG_SIDES
+        ]
+        return CLIP_GUARD_DEPTH - float(min(depths))
+
+    def guard_tripped(self) -> bool:
+        """Whether the plug is past the guard (ground truth): it is then pulled back out."""
+        return self.guard_margin() < 0.0
+
     def __call__(self, observation=None) -> np.ndarray:
         tip, flange = self.env.plug_tip()
         local = self.basis.T @ (tip - self.centre)
         goal = self.target(local)
-        if self.true_depth() > GUARD_DEPTH:
+        margin = self.guard_margin()
+        if margin < 0.0:
             self.phase = "guard"
             goal = np.array([local[0], local[1], local[2] + 0.01])
         self.t += 1
         world = self.centre + self.basis @ goal
+        # Never aim past the guard either: a firm push covers several mm in one 0.2 s step,
+        # enough to snap a clip in between two checks.
+        opening, frame = self.env.socket_frame()
+        axis = frame[:, 2]
+        floor = -(tip - opening) @ axis + margin  # deepest allowed tip depth, true frame
+        depth = -(world - opening) @ axis
+        if depth > floor:
+            world = world + (depth - floor) * axis
         twist = pose_twist(tip, flange, world, self.orientation, max_speed=self.speed)
         return self.teleop(twist)
 
@@ -107,10 +155,12 @@ class MissAndProbe(NegativeDemonstrator):
     """Lands 3.5-6 mm beside the hole and probes there in small pressing circles."""
 
     name = "miss_probe"
+    #: How far beside the hole (m) it lands, drawn uniformly.
+    miss_range = (0.0035, 0.006)
 
     def _setup(self) -> None:
         angle = self.rng.uniform(0.0, 2.0 * np.pi)
-        self.miss = self.rng.uniform(0.0035, 0.006) * np.array([np.cos(angle), np.sin(angle)])
+        self.miss = self.rng.uniform(*self.miss_range) * np.array([np.cos(angle), np.sin(angle)])
 
     def target(self, local: np.ndarray) -> np.ndarray:
         if self.phase == "approach":
@@ -126,9 +176,11 @@ class StopShort(NegativeDemonstrator):
     """Goes for the hole, stops 2-8 mm in (or on the rim, if it misses) and holds."""
 
     name = "stop_short"
+    #: How deep (m) it stops, drawn uniformly.
+    depth_range = (0.002, 0.008)
 
     def _setup(self) -> None:
-        self.stop_depth = self.rng.uniform(0.002, 0.008)
+        self.stop_depth = self.rng.uniform(*self.depth_range)
 
     def target(self, local: np.ndarray) -> np.ndarray:
         if self.phase == "approach":
@@ -170,9 +222,85 @@ class Hover(NegativeDemonstrator):
         return np.array([*(self.drift + wobble), self.height])
 
 
+class ClipMissAndProbe(MissAndProbe):
+    """``miss_probe`` for the clip: lands 5-8 mm off (the prongs are 4 mm across, the holes
+    5.4 mm across and 7 mm along the prong line) and probes there."""
+
+    miss_range = (0.005, 0.008)
+
+
+class ClipStopShort(StopShort):
+    """``stop_short`` for the clip: goes for the holes and stops with the prong tips 0.5-2.5 mm
+    in, the barbs on the lips or just riding them (a prong is seated with its tip ~4.7 mm in)."""
+
+    depth_range = (0.0005, 0.0025)
+
+
+class ClipTiltAndJam(TiltAndJam):
+    """``tilt_jam`` for the clip: tilted 0.12-0.2 rad about the housing's y axis (the prong
+    line), either way, so that both prongs lean across their holes and wedge in them. (Tilted
+    about the x axis one prong goes lower than the other: that is ``one_prong``.)"""
+
+    def _setup(self) -> None:
+        tilt = self.rng.choice([-1.0, 1.0]) * self.rng.uniform(0.12, 0.2)
+        self.orientation = _rotation(self.basis[:, 1], tilt) @ self.orientation
+
+
+class OneProng(NegativeDemonstrator):
+    """The clip rolled 0.13-0.16 rad about the housing's x axis, either way, so that one prong
+    is ~2 mm lower than the other; pushed until the point between the tips is 3.5-4.5 mm in,
+    then held there: the lower prong snaps in under its lip, the higher one stays on its lip
+    (``info["prongs_seated"]`` tells which). Firm push, as for a positive clip insertion."""
+
+    name = "one_prong"
+    #: The prongs have 0.7 mm of play across their holes: to get one in without a search the
+    #: demonstrator lines the clip up carefully (its belief within ~0.7 mm, not 2 mm).
+    careful = PoseNoise(position_std=0.0004, position_max=0.0007, height_std=0.001)
+
+    def __init__(self, env, rng=None, noise=None, speed: float = 0.02, lead: float = 0.01):
+        super().__init__(env, rng, noise if noise is not None else self.careful, speed)
+        self.lead = lead
+
+    def _setup(self) -> None:
+        self.roll = self.rng.choice([-1.0, 1.0]) * self.rng.uniform(0.13, 0.16)
+        self.orientation = _rotation(self.basis[:, 0], self.roll) @ self.orientation
+        self.depth = self.rng.uniform(0.0035, 0.0045)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, np.zeros(2), height=0.008):
+                return np.array([0.0, 0.0, 0.008])
+            self.phase = "push"
+        return np.array([0.0, 0.0, max(local[2] - self.lead, -self.depth)])
+
+
+class MisalignedProngs(NegativeDemonstrator):
+    """The clip turned 0.25-0.4 rad about its axis, either way, against the housing (a person
+    misjudging its yaw): lowered onto the believed centre and pushed, the prongs land beside
+    their holes (3.5-5.5 mm off across them) on the housing's face."""
+
+    name = "misaligned_prongs"
+
+    def _setup(self) -> None:
+        self.yaw = self.rng.choice([-1.0, 1.0]) * self.rng.uniform(0.25, 0.4)
+        self.orientation = _rotation(self.basis[:, 2], self.yaw) @ self.orientation
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, np.zeros(2), height=0.008):
+                return np.array([0.0, 0.0, 0.008])
+            self.phase = "push"
+        return np.array([0.0, 0.0, -0.006])
+
+
 #: Failure strategies per task (env id prefix), by name.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {cls.name: cls for cls in (MissAndProbe, StopShort, TiltAndJam, Hover)},
+    "ClipInsert": {
+        cls.name: cls
+        for cls in (ClipMissAndProbe, ClipStopShort, ClipTiltAndJam, Hover, OneProng,
+                    MisalignedProngs)
+    },  # fmt: skip
 }
 
 
