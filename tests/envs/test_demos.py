@@ -24,10 +24,17 @@ from insertion_envs.demos.recording import (
 from insertion_envs.demos.scripted import ScriptedInserter
 from insertion_envs.registration import ENV_IDS
 
-#: Documented (README) success rate of the scripted positive demonstrator is ~70 % on every
-#: peg variant (measured over 60 episodes each); the tests allow for sampling noise.
-FAST_EPISODES, FAST_MIN_SUCCESSES = 6, 2
-SLOW_EPISODES, SLOW_MIN_RATE = 40, 0.55
+#: Documented (README, ``benchmarks/demo_collection.py``, 60 episodes per variant) success rate
+#: of the scripted positive demonstrator: ~65-70 % on every peg variant, ~90 % on every clip
+#: variant. Per task: (fast episodes, fast minimum successes, slow minimum rate over
+#: ``SLOW_EPISODES``); the tests allow for sampling noise. The episodes are seeded, so a run is
+#: deterministic; the margins are for changes of the physics or the demonstrator.
+DOCUMENTED_RATES = {"PegInsert": (6, 2, 0.55), "ClipInsert": (6, 3, 0.75)}
+SLOW_EPISODES = 40
+
+
+def _rates(env_id: str) -> tuple[int, int, float]:
+    return next(v for task, v in DOCUMENTED_RATES.items() if env_id.startswith(task))
 
 
 @pytest.fixture(autouse=True)
@@ -45,15 +52,32 @@ def _positive_runs(env_id: str, episodes: int) -> list[dict]:
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_positive_demonstrator_succeeds(env_id):
-    runs = _positive_runs(env_id, FAST_EPISODES)
-    assert sum(r["success"] for r in runs) >= FAST_MIN_SUCCESSES
+    episodes, min_successes, _ = _rates(env_id)
+    runs = _positive_runs(env_id, episodes)
+    assert sum(r["success"] for r in runs) >= min_successes
+    for run in runs:  # success is the ground truth's: inserted on the step the episode ended
+        assert run["success"] == (run["first_inserted"] == run["steps"])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_positive_demonstrator_rate(env_id):
     runs = _positive_runs(env_id, SLOW_EPISODES)
-    assert np.mean([r["success"] for r in runs]) >= SLOW_MIN_RATE
+    assert np.mean([r["success"] for r in runs]) >= _rates(env_id)[2]
+
+
+def test_clip_demonstrator_turns_with_the_housing():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    env.reset(seed=5, options={"socket_pose": {"pan": 0.18, "tilt": 0.0}})
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(0))
+    demo.reset()
+    _, frame = env.unwrapped.socket_frame()
+    # The flange's x along the housing's x (to the belief's yaw error), not the start's.
+    assert demo.orientation[:, 0] @ frame[:, 0] > np.cos(0.05)
+    peg = gym.make("PegInsertFixed-v0", use_camera=False)
+    assert demo.insert_lead > ScriptedInserter(peg.unwrapped).insert_lead  # a firmer push
+    peg.close()
+    env.close()
 
 
 def _check_negatives(env_id: str, episodes: int) -> None:
@@ -66,8 +90,30 @@ def _check_negatives(env_id: str, episodes: int) -> None:
     env.close()
 
 
-def test_negative_demonstrators_never_insert():
-    _check_negatives("PegInsertRandom-v0", episodes=2)
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertRandom-v0"])
+def test_negative_demonstrators_never_insert(env_id):
+    _check_negatives(env_id, episodes=2)
+
+
+def test_clip_strategies():
+    strategies = strategies_for("ClipInsertFixed-v0")
+    assert {"one_prong", "misaligned_prongs", "miss_probe", "stop_short", "tilt_jam"} <= set(
+        strategies
+    )
+    env = gym.make("ClipInsertFixed-v0", use_camera=False)
+    demo = strategies["one_prong"](env.unwrapped, np.random.default_rng(3))
+    one = 0
+    for i in range(4):
+        obs, info = env.reset(seed=2000 + i)
+        demo.reset()
+        terminated = truncated = False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(demo(obs))
+            assert not info["inserted"]
+        assert truncated and info["terminated_by"] is None  # held there to the time limit
+        one += sum(info["prongs_seated"]) == 1
+    assert one >= 3  # measured: exactly one prong seated in 18 of 20 episodes
+    env.close()
 
 
 @pytest.mark.slow

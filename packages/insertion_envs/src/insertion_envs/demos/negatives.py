@@ -298,9 +298,15 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {cls.name: cls for cls in (MissAndProbe, StopShort, TiltAndJam, Hover)},
     "ClipInsert": {
         cls.name: cls
-        for cls in (ClipMissAndProbe, ClipStopShort, ClipTiltAndJam, Hover, OneProng,
-                    MisalignedProngs)
-    },  # fmt: skip
+        for cls in (
+            ClipMissAndProbe,
+            ClipStopShort,
+            ClipTiltAndJam,
+            Hover,
+            OneProng,
+            MisalignedProngs,
+        )
+    },
 }
 
 
