@@ -34,9 +34,7 @@ def socket_randomisation(task: str, out: Path, resets: int = 100) -> None:
     fig, (top, side) = plt.subplots(1, 2, figsize=(10, 4))
     for variant, colour in (("Random", "C0"), ("LessRandom", "C1"), ("Fixed", "C3")):
         env = gym.make(f"{task}{variant}-v0", use_camera=False)
-        points = np.array(
-            [env.reset(seed=s)[1]["socket_pose"]["position"] for s in range(resets)]
-        )
+        points = np.array([env.reset(seed=s)[1]["socket_pose"]["position"] for s in range(resets)])
         span = np.linalg.norm(points[:, None] - points[None], axis=-1).max()
         label = f"{variant}: total range {span * 100:.1f} cm"
         top.scatter(points[:, 1] * 100, points[:, 0] * 100, s=12, c=colour, label=label)

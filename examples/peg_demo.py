@@ -19,15 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from pipeline import (  # noqa: E402
-    PipelineConfig,
-    agent_demos,
-    agent_stage,
-    demos_stage,
-    evaluation_stage,
-    log,
-    reward_stage,
-)
+from pipeline import PipelineConfig, RunPaths, log, reward_stage, run_pipeline  # noqa: E402
 from report import insertion_gif, learning_curve, write_report  # noqa: E402
 
 import edriad_agent  # noqa: E402
@@ -58,15 +50,12 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     start = time.perf_counter()
     log(f"run folder: {run}")
-    run.mkdir(parents=True, exist_ok=True)
-    dataset = demos_stage(run, config)
-    ensemble = reward_stage(run, config)
-    agent_stage(run, config, ensemble, agent_demos(dataset, config, ensemble))
-    log("evaluating the pretrained start and the final policy on ground truth")
-    evaluation = evaluation_stage(run, config, ensemble, dataset)
-    learning_curve(run, evaluation)
-    gif = insertion_gif(run, config, ensemble)
-    report = write_report(run, evaluation, gif, time.perf_counter() - start)
+    paths = RunPaths(run)
+    evaluation = run_pipeline(paths, config)
+    ensemble = reward_stage(paths, config)  # trained by the pipeline: loads it
+    learning_curve(paths, evaluation)
+    gif = insertion_gif(paths, config, ensemble)
+    report = write_report(paths, evaluation, gif, time.perf_counter() - start)
     log(
         f"success rate {evaluation['pretrained_success_rate']:.2f} (pretrained) -> "
         f"{evaluation['success_rate']:.2f} (final); report: {report}"

@@ -2,7 +2,7 @@
 evaluation on ground truth. Each stage writes into one run folder and is skipped when its output
 is already there, so an interrupted run continues where it stopped.
 
-    run/
+    run/                (``RunPaths``; demos and reward models may live in a shared folder)
       demos/            Minari dataset: scripted positive and negative demos, images included
       reward_models/    the two-model classifier ensemble (visual setting only)
       agent/            EDRIAD checkpoint, metrics.csv, TensorBoard events
@@ -63,6 +63,27 @@ class PipelineConfig:
     """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
 
 
+@dataclass(frozen=True)
+class RunPaths:
+    """Where a run keeps its artifacts. Demos and reward models may be shared between runs
+    (an experiment's trials of one env reuse them): give ``shared``."""
+
+    root: Path
+    shared: Path | None = None
+
+    @property
+    def demos(self) -> Path:
+        return (self.shared or self.root) / "demos"
+
+    @property
+    def reward_models(self) -> Path:
+        return (self.shared or self.root) / "reward_models"
+
+    @property
+    def agent(self) -> Path:
+        return self.root / "agent"
+
+
 def log(message: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
 
@@ -70,8 +91,8 @@ def log(message: str) -> None:
 # -- stages --------------------------------------------------------------------------------------
 
 
-def demos_stage(run: Path, config: PipelineConfig):
-    out = run / "demos"
+def demos_stage(paths: RunPaths, config: PipelineConfig):
+    out = paths.demos
     if not (out / "data" / "metadata.json").exists():
         log(f"collecting {config.positive} + {config.negative} demos on {config.env_id}")
         collect_demos(
@@ -81,13 +102,13 @@ def demos_stage(run: Path, config: PipelineConfig):
     return load_demos(out)
 
 
-def reward_stage(run: Path, config: PipelineConfig):
+def reward_stage(paths: RunPaths, config: PipelineConfig):
     from reward_vision import RewardEnsemble, TrainConfig, load_data, train_ensemble
 
-    out = run / "reward_models"
+    out = paths.reward_models
     if not (out / "config.json").exists():
         log(f"training the two reward classifiers ({config.reward_steps} steps each)")
-        data = load_data(str(run / "demos"))
+        data = load_data(str(paths.demos))
         _, report = train_ensemble(data, TrainConfig(steps=config.reward_steps), out_dir=out)
         log(f"reward classifiers: held-out metrics {_ensemble_summary(report.val_metrics)}")
     return RewardEnsemble.load(out)
@@ -166,9 +187,13 @@ def agent_config(config: PipelineConfig) -> edriad_agent.EDRIADConfig:
 
 
 def agent_stage(
-    run: Path, config: PipelineConfig, ensemble, demos, on_episode_end: Callable | None = None
+    paths: RunPaths,
+    config: PipelineConfig,
+    ensemble,
+    demos,
+    on_episode_end: Callable | None = None,
 ) -> edriad_agent.TrainResult:
-    out = run / "agent"
+    out = paths.agent
     resume = (out / "checkpoint.pt").exists()
     agent = agent_config(config)
     env = make_env(config, ensemble)
@@ -184,13 +209,13 @@ def agent_stage(
     return trainer.train(on_episode_end)
 
 
-def evaluation_stage(run: Path, config: PipelineConfig, ensemble, dataset) -> dict[str, Any]:
+def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset) -> dict[str, Any]:
     """Greedy episodes of the final policy on fresh seeds, success by ground truth, beside the
     demonstrator's insertion time and a pretrained-only policy (the start of interaction)."""
     env = make_env(config, ensemble)
     seed = 10_000 + config.seed  # not a training seed
-    final = _rollouts(edriad_agent.load_policy(run / "agent", env), env, config.eval_episodes, seed)
-    pretrained_policy = edriad_agent.load_policy(run / "agent" / PRETRAINED_NAME, env)
+    final = _rollouts(edriad_agent.load_policy(paths.agent, env), env, config.eval_episodes, seed)
+    pretrained_policy = edriad_agent.load_policy(paths.agent / PRETRAINED_NAME, env)
     pretrained = _rollouts(pretrained_policy, env, config.eval_episodes, seed)
     positives = episode_labels(dataset)
     lengths = [
@@ -199,7 +224,7 @@ def evaluation_stage(run: Path, config: PipelineConfig, ensemble, dataset) -> di
     report = {
         "env_id": config.env_id,
         "vision": config.vision,
-        "env_steps": _trained_steps(run),
+        "env_steps": _trained_steps(paths),
         "eval_episodes": config.eval_episodes,
         "success_rate": final["success_rate"],
         "insertion_time_s": final["insertion_time_s"],
@@ -208,7 +233,7 @@ def evaluation_stage(run: Path, config: PipelineConfig, ensemble, dataset) -> di
         "demonstrator_time_s": float(np.mean(lengths)) * CONTROL_DT if lengths else None,
         "demonstrations": {"positive": int(positives.sum()), "negative": int((~positives).sum())},
     }
-    (run / "evaluation.json").write_text(json.dumps(report, indent=2) + "\n")
+    (paths.root / "evaluation.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
 
 
@@ -231,8 +256,8 @@ def _rollouts(policy, env: gym.Env, episodes: int, seed: int) -> dict[str, Any]:
     }
 
 
-def _trained_steps(run: Path) -> int:
-    rows = read_metrics(run / "agent" / "metrics.csv")
+def _trained_steps(paths: RunPaths) -> int:
+    rows = read_metrics(paths.agent / "metrics.csv")
     return int(rows["env_steps"][-1]) if len(rows["env_steps"]) else 0
 
 
@@ -245,10 +270,14 @@ def read_metrics(path: Path) -> dict[str, np.ndarray]:
     return {k: np.array([float(r[k]) for r in rows]) for k in keys} if rows else {"env_steps": []}
 
 
-def run_pipeline(run: Path, config: PipelineConfig) -> dict[str, Any]:
-    run.mkdir(parents=True, exist_ok=True)
-    dataset = demos_stage(run, config)
-    ensemble = reward_stage(run, config) if config.vision else None
+def run_pipeline(
+    paths: RunPaths, config: PipelineConfig, on_episode_end: Callable | None = None
+) -> dict[str, Any]:
+    """Every stage in order (those already done are skipped); returns the evaluation."""
+    paths.root.mkdir(parents=True, exist_ok=True)
+    dataset = demos_stage(paths, config)
+    ensemble = reward_stage(paths, config) if config.vision else None
     demos = agent_demos(dataset, config, ensemble)
-    agent_stage(run, config, ensemble, demos)
-    return evaluation_stage(run, config, ensemble, dataset)
+    agent_stage(paths, config, ensemble, demos, on_episode_end)
+    log("evaluating the pretrained start and the final policy on ground truth")
+    return evaluation_stage(paths, config, ensemble, dataset)

@@ -11,11 +11,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from pipeline import PipelineConfig, make_env, read_metrics  # noqa: E402
+from pipeline import PipelineConfig, RunPaths, make_env, read_metrics  # noqa: E402
 
 
-def learning_curve(run: Path, evaluation: dict[str, Any]) -> Path:
-    rows = read_metrics(run / "agent" / "metrics.csv")
+def learning_curve(paths: RunPaths, evaluation: dict[str, Any]) -> Path:
+    rows = read_metrics(paths.agent / "metrics.csv")
     steps = rows["env_steps"]
     fig, (ax_success, ax_reward) = plt.subplots(1, 2, figsize=(10, 3.8))
     ax_success.plot(steps, rows["charts/success_rate"], label="training (last 500 steps)")
@@ -31,20 +31,20 @@ def learning_curve(run: Path, evaluation: dict[str, Any]) -> Path:
                   title="per-step reward (last 500 steps)")  # fmt: skip
     fig.suptitle(f"EDRIAD on {evaluation['env_id']}")
     fig.tight_layout()
-    path = run / "learning_curve.png"
+    path = paths.root / "learning_curve.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def insertion_gif(run: Path, config: PipelineConfig, ensemble, tries: int = 5) -> Path | None:
+def insertion_gif(paths: RunPaths, config: PipelineConfig, ensemble, tries: int = 5) -> Path | None:
     """Scene-camera GIF of the final policy; the first successful episode of a few tries."""
     import imageio.v3 as iio
 
     import edriad_agent
 
     env = make_env(config, ensemble, render_mode="rgb_array", render_width=320, render_height=240)
-    policy = edriad_agent.load_policy(run / "agent", env)
+    policy = edriad_agent.load_policy(paths.agent, env)
     for i in range(tries):
         obs, _ = env.reset(seed=20_000 + i)
         frames, done, success = [env.render()], False, False
@@ -54,13 +54,15 @@ def insertion_gif(run: Path, config: PipelineConfig, ensemble, tries: int = 5) -
             success = success or info["is_success"]
             done = terminated or truncated
         if success:
-            path = run / "insertion.gif"
+            path = paths.root / "insertion.gif"
             iio.imwrite(path, np.stack(frames), duration=200, loop=0)
             return path
     return None
 
 
-def write_report(run: Path, evaluation: dict[str, Any], gif: Path | None, seconds: float) -> Path:
+def write_report(
+    paths: RunPaths, evaluation: dict[str, Any], gif: Path | None, seconds: float
+) -> Path:
     def fmt(x, unit=""):
         return "n/a (no successful episode)" if x is None else f"{x:.2f}{unit}"
 
@@ -97,7 +99,7 @@ def write_report(run: Path, evaluation: dict[str, Any], gif: Path | None, second
         "Files: `evaluation.json` (these numbers), `agent/metrics.csv` (one row per episode), "
         "`agent/` (checkpoint, TensorBoard), `reward_models/`, `demos/`.",
     ]
-    path = run / "report.md"
+    path = paths.root / "report.md"
     path.write_text("\n".join(lines) + "\n")
-    (run / "evaluation.json").write_text(json.dumps(evaluation, indent=2) + "\n")
+    (paths.root / "evaluation.json").write_text(json.dumps(evaluation, indent=2) + "\n")
     return path

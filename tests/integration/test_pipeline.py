@@ -13,7 +13,14 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 
 import peg_demo  # noqa: E402
-from pipeline import PipelineConfig, agent_demos, demos_stage, make_env, reward_stage  # noqa: E402
+from pipeline import (  # noqa: E402
+    PipelineConfig,
+    RunPaths,
+    agent_demos,
+    demos_stage,
+    make_env,
+    reward_stage,
+)
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +49,8 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     config = PipelineConfig(env_id="PegInsertFixed-v0")
-    dataset = demos_stage(tiny_run, config)
-    ensemble = reward_stage(tiny_run, config)
+    dataset = demos_stage(RunPaths(tiny_run), config)
+    ensemble = reward_stage(RunPaths(tiny_run), config)
     demos = agent_demos(dataset, config, ensemble)
     env = make_env(config, ensemble)
     assert env.observation_space.shape == (32,)

@@ -1,0 +1,132 @@
+"""The paper's experiments on the insertion tasks, for ``edriad experiment``.
+
+    edriad experiment peg_random --file examples/experiments.py --seeds 4
+    edriad plot runs/experiments/peg_random
+
+Each trial is the whole pipeline (``pipeline.py``): demos -> reward classifiers -> agent ->
+ground-truth evaluation. Demos and reward models are made once per env (and per demo seed) and
+shared by the experiment's trials; each trial's agent and metrics.csv are its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from pipeline import PipelineConfig, RunPaths, demos_stage, reward_stage, run_pipeline  # noqa: E402
+
+import edriad_agent  # noqa: E402
+from edriad_agent.experiments import Experiment  # noqa: E402
+
+
+@contextmanager
+def exclusive(lock_file: Path):
+    """One trial at a time makes a shared artifact; the others wait, then reuse it."""
+    lock_file.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock_file, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str, Any]:
+    """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
+    ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
+    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``eval_episodes``."""
+    preset = edriad_agent.PRESETS[params.get("preset", "paper")]()
+    agent = edriad_agent.with_variant(preset, params.get("agent_variant", "edriad"))
+    overrides = {"total_env_steps": params.get("env_steps", 6000), "progress_bar": False}
+    if "pretrain_updates" in params:
+        overrides["pretrain_updates"] = params["pretrain_updates"]
+    config = PipelineConfig(
+        env_id=params["env_id"],
+        vision=params.get("vision", True),
+        positive=params.get("positive", 25),
+        negative=params.get("negative", 25),
+        reward_steps=params.get("reward_steps", 1000),
+        eval_episodes=params.get("eval_episodes", 20),
+        seed=params["seed"],
+        agent=dataclasses.replace(agent, **overrides),
+    )
+    kind = "vision" if config.vision else "state"
+    shared = trial_dir.parent.parent / "shared" / f"{config.env_id}-{kind}"
+    paths = RunPaths(trial_dir, shared=shared)
+    # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
+    # paper taught each task once and trained its agents from that teaching.
+    shared_config = dataclasses.replace(config, seed=0)
+    with exclusive(shared / ".lock"):
+        demos_stage(paths, shared_config)
+        if config.vision:
+            reward_stage(paths, shared_config)
+
+    def on_episode_end(trainer, row):
+        report({"env_steps": row["env_steps"], "success_rate": row["charts/success_rate"],
+                "reward_per_step": row["charts/reward_per_step"]})  # fmt: skip
+
+    return run_pipeline(paths, config, on_episode_end)
+
+
+def _grid(**variants: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    return variants
+
+
+EXPERIMENTS = {
+    "peg_random": Experiment(
+        insertion_trial,
+        _grid(edriad={"env_id": "PegInsertRandom-v0"}),
+        "Headline: EDRIAD on the random peg socket, visual reward (paper: 97 %).",
+    ),
+    "clip_random": Experiment(
+        insertion_trial,
+        _grid(edriad={"env_id": "ClipInsertRandom-v0"}),
+        "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %).",
+    ),
+    "visual_features": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                f"{task}{variant}-{kind}": {
+                    "env_id": f"{task}{variant}-v0",
+                    "vision": kind == "vision",
+                }
+                for task in ("PegInsert", "ClipInsert")
+                for variant in ("Fixed", "LessRandom", "Random")
+                for kind in ("vision", "state")
+            }
+        ),  # fmt: skip
+        "Question 1: visual features vs none on fixed, less random and random sockets.",
+    ),
+    "peg_ablations": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                name: {"env_id": "PegInsertRandom-v0", "agent_variant": name}
+                for name in edriad_agent.VARIANTS
+            }
+        ),  # fmt: skip
+        "Question 3: each auxiliary loss removed, and all of them (the paper's baseline).",
+    ),
+    "pretraining": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                f"{agent}-pretrain{n}": {
+                    "env_id": "PegInsertRandom-v0",
+                    "agent_variant": agent,
+                    "pretrain_updates": n,
+                }
+                for agent in ("edriad", "baseline")
+                for n in (0, 100, 1000, 10000)
+            }
+        ),  # fmt: skip
+        "Question 4: pretraining updates with and without the stabilising losses.",
+    ),
+}

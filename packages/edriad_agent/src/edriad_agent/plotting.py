@@ -1,0 +1,93 @@
+"""Learning curves in the style of the paper's figures: mean and standard error across seeds of
+the success rate over the last 500 steps and of the per-step reward, against environment steps.
+
+Input: an experiment folder (``trials/<variant>-seed<k>/**/metrics.csv``, as written by
+:mod:`edriad_agent.experiments`) or any folders holding ``metrics.csv`` files.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+CURVES = {
+    "charts/success_rate": "success rate (last 500 steps)",
+    "charts/reward_per_step": "reward per step (last 500 steps)",
+}
+
+
+def read_curve(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or key not in rows[0]:
+        raise ValueError(f"{path} has no column {key!r}")
+    return (
+        np.array([float(r["env_steps"]) for r in rows]),
+        np.array([float(r[key]) for r in rows]),
+    )
+
+
+def trial_curves(root: Path) -> dict[str, list[Path]]:
+    """metrics.csv files grouped by variant (the trial folder name without ``-seed<k>``)."""
+    groups: dict[str, list[Path]] = defaultdict(list)
+    for path in sorted(Path(root).rglob("metrics.csv")):
+        trial = next((p.name for p in path.parents if re.search(r"-seed\d+$", p.name)), None)
+        variant = re.sub(r"-seed\d+$", "", trial) if trial else path.parent.name
+        groups[variant].append(path)
+    if not groups:
+        raise FileNotFoundError(f"no metrics.csv under {root}")
+    return dict(groups)
+
+
+def mean_and_stderr(curves: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarray):
+    """Each curve held constant between its episodes (a step function of env steps), on
+    ``grid``; points past a curve's last step are left out of the mean."""
+    values = np.full((len(curves), len(grid)), np.nan)
+    for i, (steps, ys) in enumerate(curves):
+        idx = np.searchsorted(steps, grid, side="right") - 1
+        valid = (idx >= 0) & (grid <= steps[-1])
+        values[i, valid] = ys[idx[valid]]
+    count = np.sum(~np.isnan(values), axis=0)
+    mean = np.nanmean(np.where(count > 0, values, 0.0), axis=0)
+    std = np.nanstd(np.where(count > 0, values, 0.0), axis=0, ddof=0)
+    stderr = np.where(count > 1, std / np.sqrt(np.maximum(count - 1, 1)), 0.0)
+    return mean, stderr, count
+
+
+def plot_experiment(root: str | Path, out: str | Path | None = None, title: str | None = None):
+    """Write one PNG per curve (``success_rate.png``, ``reward_per_step.png``); returns paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    root = Path(root)
+    out = Path(out) if out is not None else root
+    out.mkdir(parents=True, exist_ok=True)
+    groups = trial_curves(root)
+    written = []
+    for key, label in CURVES.items():
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for variant, paths in sorted(groups.items()):
+            curves = [read_curve(p, key) for p in paths]
+            last = max(steps[-1] for steps, _ in curves)
+            grid = np.linspace(0, last, 200)
+            mean, stderr, count = mean_and_stderr(curves, grid)
+            keep = count > 0
+            ax.plot(grid[keep], mean[keep], label=f"{variant} ({len(paths)} seeds)")
+            ax.fill_between(grid[keep], (mean - stderr)[keep], (mean + stderr)[keep], alpha=0.25)
+        ax.set(xlabel="environment steps", ylabel=label, title=title or root.name)
+        if key == "charts/success_rate":
+            ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"{key.split('/')[-1]}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
