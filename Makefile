@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PACKAGES := $(patsubst %/pyproject.toml,%,$(wildcard packages/*/pyproject.toml))
+# Optional extras installed for the tests and the examples (Ray Tune for experiments).
+EXTRAS := packages/edriad_agent[minari,sweep] packages/reward_vision[minari]
 STAMP := $(VENV)/.installed
 # Rendering is headless unless a display is present.
 export MUJOCO_GL ?= egl
@@ -19,6 +21,7 @@ $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	# The CPU build of torch first, pinned, so that no dependency pulls a CUDA build.
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -r requirements-dev.txt $(addprefix -e ,$(PACKAGES))
+	$(PY) -m pip install --quiet $(addprefix -e ,$(EXTRAS))
 	touch $@
 
 demo: install

@@ -1,9 +1,11 @@
-"""Command line: ``edriad train`` and ``edriad eval``.
+"""Command line: ``edriad train``, ``edriad eval``, ``edriad experiment``, ``edriad plot``.
 
     edriad train --env Pendulum-v1 --preset fast --total-env-steps 400 --out runs/pendulum
     edriad train --env PegInsertRandom-v0 --env-module insertion_envs --demos <minari id|path>
     edriad train ... --resume                      # continue a killed run in --out
     edriad eval --checkpoint runs/pendulum --episodes 10
+    edriad experiment peg_random --file examples/experiments.py --seeds 4 [--address ray://...]
+    edriad plot runs/experiments/peg_random
 
 Every field of :class:`edriad_agent.config.EDRIADConfig` is an option (``--actor-lr``,
 ``--no-use-bc``, ``--obs-groups 7 7 7 3 8`` ...). ``--preset`` (paper|fast) and ``--variant``
@@ -125,17 +127,66 @@ def _eval(argv: Sequence[str]) -> int:
     return 0
 
 
+@dataclass
+class ExperimentArgs:
+    name: tyro.conf.Positional[str]
+    """Experiment name (a key of the file's ``EXPERIMENTS``)."""
+    file: Path = Path("examples/experiments.py")
+    """Python file defining ``EXPERIMENTS = {name: Experiment(...)}``."""
+    seeds: int = 4
+    """Seeds per variant (seed 0 .. seeds-1)."""
+    variants: tuple[str, ...] = ()
+    """Run only these variants (default: all of the experiment's)."""
+    storage: Path = Path("runs/experiments")
+    """Root of the results: ``<storage>/<name>/trials/<variant>-seed<k>/`` and ``tune/``."""
+    address: str | None = None
+    """An existing Ray cluster (``ray://host:10001`` or ``auto``); default: a local Ray."""
+    cpus_per_trial: float = 2.0
+    """CPUs reserved per trial (one training run is one process on 2 CPUs)."""
+
+
+@dataclass
+class PlotArgs:
+    root: tyro.conf.Positional[Path]
+    """Experiment folder (or any folder holding metrics.csv files)."""
+    out: Path | None = None
+    """Where to write the PNGs (default: the experiment folder)."""
+    title: str | None = None
+
+
+def _experiment(argv: Sequence[str]) -> int:
+    args = tyro.cli(ExperimentArgs, args=list(argv), prog="edriad experiment")
+    from edriad_agent.experiments import run_experiment
+
+    root = run_experiment(
+        args.file, args.name, seeds=args.seeds, storage=args.storage, address=args.address,
+        cpus_per_trial=args.cpus_per_trial, variants=list(args.variants) or None,
+    )  # fmt: skip
+    print(f"experiment {args.name}: results in {root}")
+    return 0
+
+
+def _plot(argv: Sequence[str]) -> int:
+    args = tyro.cli(PlotArgs, args=list(argv), prog="edriad plot")
+    from edriad_agent.plotting import plot_experiment
+
+    for path in plot_experiment(args.root, args.out, args.title):
+        print(path)
+    return 0
+
+
+COMMANDS = {"train": _train, "eval": _eval, "experiment": _experiment, "plot": _plot}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    usage = "usage: edriad {train,eval} [options]  (edriad train --help)"
+    usage = f"usage: edriad {{{','.join(COMMANDS)}}} [options]  (edriad train --help)"
     if not argv or argv[0] in ("-h", "--help"):
         print(usage)
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
-    if command == "train":
-        return _train(rest)
-    if command == "eval":
-        return _eval(rest)
+    if command in COMMANDS:
+        return COMMANDS[command](rest)
     print(f"unknown command {command!r}; {usage}", file=sys.stderr)
     return 2
 

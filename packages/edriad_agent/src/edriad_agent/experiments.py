@@ -96,13 +96,13 @@ def run_experiment(
         import ray
         from ray import tune
     except ImportError as exc:
-        raise ImportError(
-            "experiments run on Ray Tune: pip install 'edriad_agent[sweep]'"
-        ) from exc
+        raise ImportError("experiments run on Ray Tune: pip install 'edriad_agent[sweep]'") from exc
     experiments_file = Path(experiments_file).resolve()
     experiments = load_experiments(experiments_file)
     if name not in experiments:
-        raise ValueError(f"no experiment {name!r} in {experiments_file}; have {sorted(experiments)}")
+        raise ValueError(
+            f"no experiment {name!r} in {experiments_file}; have {sorted(experiments)}"
+        )
     experiment = experiments[name]
     chosen = variants or list(experiment.variants)
     unknown = sorted(set(chosen) - set(experiment.variants))
