@@ -18,10 +18,11 @@ def cfg(**changes):
     return fast().replace(progress_bar=False, **changes)
 
 
-def test_demos_beat_no_demos_on_sparse_task():
+@pytest.mark.parametrize("precision", ["float32", pytest.param("bfloat16", marks=pytest.mark.slow)])
+def test_demos_beat_no_demos_on_sparse_task(precision):
     """With 8 positive + 4 negative scripted demos the agent solves the sparse point task within
     1000 env steps; the same agent without demos does not."""
-    config = cfg(total_env_steps=1000)
+    config = cfg(total_env_steps=1000, precision=precision)
     with_demos = Trainer(make_env(), config, scripted_demos())
     res = with_demos.train()
     without = Trainer(make_env(), config, None).train()
