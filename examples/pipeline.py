@@ -116,7 +116,8 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
 
 def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
     ensemble = metrics.get("ensemble", metrics)
-    return {k: ensemble[k] for k in ("accuracy", "fpr", "fnr") if k in ensemble}
+    keys = ("accuracy", "false_positive_rate", "false_negative_rate")
+    return {k: round(float(ensemble[k]), 4) for k in keys if k in ensemble}
 
 
 def make_env(config: PipelineConfig, ensemble=None, **env_kwargs) -> gym.Env:
