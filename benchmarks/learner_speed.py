@@ -126,8 +126,10 @@ def main() -> None:
     ap.add_argument("--blocks", type=int, default=15)
     ap.add_argument("--per-block", type=int, default=10)
     ap.add_argument("--check-updates", type=int, default=12)
+    ap.add_argument("--threads", type=int, default=0, help="torch threads (0: all cores)")
+    ap.add_argument("--out", type=Path, default=RESULT)
     args = ap.parse_args()
-    threads = set_torch_threads(0)
+    threads = set_torch_threads(args.threads)
     config = paper()
     rb, rng = make_replay(), np.random.default_rng(1)
     batches = [rb.sample(config.batch_size, rng) for _ in range(args.per_block)]
@@ -190,8 +192,8 @@ def main() -> None:
         "timed_updates_each": args.blocks * args.per_block,
         "load_average_1min": round(os.getloadavg()[0], 2),
     }
-    RESULT.parent.mkdir(parents=True, exist_ok=True)
-    RESULT.write_text(json.dumps(result, indent=2) + "\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
     # Float tolerance. Gradients and losses of one update agree to rounding (relative 1e-4).
     # Parameters after several Adam steps: Adam divides by the running gradient scale, so entries
