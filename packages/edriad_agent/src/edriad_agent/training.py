@@ -82,7 +82,8 @@ class TrainResult:
 
 
 class Trainer:
-    """One EDRIAD run on one env. ``resume=True`` continues from ``out_dir/checkpoint.pt``."""
+    """One EDRIAD run on one env. ``resume=True`` continues from ``out_dir/checkpoint.pt``
+    (replay, demonstrations included, comes from the checkpoint; ``demos`` is then ignored)."""
 
     def __init__(
         self,
