@@ -219,8 +219,10 @@ def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset)
     pretrained_policy = edriad_agent.load_policy(paths.agent / PRETRAINED_NAME, env)
     pretrained = _rollouts(pretrained_policy, env, config.eval_episodes, seed)
     positives = episode_labels(dataset)
-    lengths = [
-        len(ep.actions) for ep, p in zip(dataset.iterate_episodes(), positives, strict=True) if p
+    lengths = [  # steps to the insertion (positive demos hold the plug in afterwards)
+        int(np.flatnonzero(np.asarray(ep.infos["inserted"]))[0])
+        for ep, p in zip(dataset.iterate_episodes(), positives, strict=True)
+        if p
     ]
     report = {
         "env_id": config.env_id,

@@ -39,7 +39,9 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert evaluation["env_steps"] == 60
     assert evaluation["demonstrations"] == {"positive": 3, "negative": 2}
     assert 0.0 <= evaluation["success_rate"] <= 1.0
-    assert evaluation["demonstrator_time_s"] > 0
+    dataset = demos_stage(RunPaths(tiny_run), PipelineConfig(env_id="PegInsertFixed-v0"))
+    steps = dataset.storage.metadata["collection"]["positive_mean_steps"]  # to the insertion
+    assert evaluation["demonstrator_time_s"] == pytest.approx(steps * 0.2)
     report = (tiny_run / "report.md").read_text()
     assert f"| final policy | {evaluation['success_rate']:.2f} |" in report
     assert (tiny_run / "learning_curve.png").stat().st_size > 1000
