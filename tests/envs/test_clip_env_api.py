@@ -1,16 +1,11 @@
-"""Gymnasium API conformance of the clip insertion envs: checkers, determinism, pickling, errors,
-the same spaces and arguments as the peg envs, and the prong states in ``info``."""
+"""What the clip envs add to the shared API (tested for every id in test_env_api.py): the same
+spaces and arguments as the peg envs, the prong states in ``info``, hidden prong flexion."""
 
 from __future__ import annotations
 
-import pickle
-import warnings
-
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import insertion_envs
 
@@ -33,30 +28,6 @@ def test_three_clip_variants_are_registered():
     assert env.spec.max_episode_steps == 40
 
 
-@pytest.mark.parametrize("env_id", CLIP_IDS)
-def test_gymnasium_check_env(env_id):
-    env = gym.make(env_id)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped, skip_render_check=True)
-    # The state is unbounded by design, as in the peg envs; any other warning is a failure.
-    messages = [str(w.message) for w in caught if "infinity" not in str(w.message)]
-    assert messages == []
-    env.close()
-
-
-@pytest.mark.parametrize("env_id", CLIP_IDS)
-def test_stable_baselines3_check_env(env_id):
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-    env = gym.make(env_id)
-    with warnings.catch_warnings():
-        # SB3 recommends a symmetric [-1, 1] action space; the paper's bounds are +-0.1 rad/s.
-        warnings.filterwarnings("ignore", message=".*symmetric and normalized.*")
-        sb3_check_env(env, warn=True)
-    env.close()
-
-
 def test_same_spaces_as_the_peg_envs():
     clip, peg = gym.make("ClipInsertRandom-v0"), gym.make("PegInsertRandom-v0")
     assert clip.action_space == peg.action_space
@@ -64,58 +35,6 @@ def test_same_spaces_as_the_peg_envs():
     clip_off = gym.make("ClipInsertRandom-v0", use_camera=False, image_size=64)
     peg_off = gym.make("PegInsertRandom-v0", use_camera=False, image_size=64)
     assert clip_off.observation_space == peg_off.observation_space
-
-
-def _rollout(env, seed, steps=6):
-    obs, _ = env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    trajectory = [obs]
-    for _ in range(steps):
-        obs, *_ = env.step(rng.uniform(-0.1, 0.1, size=7))
-        trajectory.append(obs)
-    return trajectory
-
-
-@pytest.mark.parametrize("env_id", CLIP_IDS)
-def test_seeded_reset_is_deterministic(env_id):
-    env_a, env_b = gym.make(env_id), gym.make(env_id)
-    for oa, ob in zip(_rollout(env_a, seed=3), _rollout(env_b, seed=3), strict=True):
-        np.testing.assert_array_equal(oa["state"], ob["state"])
-        np.testing.assert_array_equal(oa["image"], ob["image"])
-    obs_other, _ = env_a.reset(seed=4)
-    obs_again, _ = env_b.reset(seed=3)
-    assert not np.array_equal(obs_other["state"], obs_again["state"])
-
-
-def _rollout_state(env):
-    obs, _ = env.reset(seed=11)
-    for _ in range(3):
-        obs, *_ = env.step(np.full(7, 0.05))
-    return obs["state"]
-
-
-@pytest.mark.parametrize("env_id", CLIP_IDS)
-def test_env_pickles_and_keeps_its_arguments(env_id):
-    env = gym.make(env_id, compliance=0.03, use_camera=False, max_tilt=0.3)
-    clone = pickle.loads(pickle.dumps(env))
-    assert clone.unwrapped.compliance == 0.03 and clone.unwrapped.max_tilt == 0.3
-    assert "image" not in clone.observation_space.spaces
-    np.testing.assert_array_equal(_rollout_state(env), _rollout_state(clone))
-
-
-@pytest.mark.parametrize("env_id", CLIP_IDS)
-def test_random_episode_raises_no_mujoco_warning(env_id):
-    env = gym.make(env_id, use_camera=False)
-    rng = np.random.default_rng(0)
-    for seed in range(3):
-        env.reset(seed=seed)
-        done = False
-        while not done:
-            _, _, terminated, truncated, info = env.step(rng.uniform(-0.1, 0.1, size=7))
-            done = terminated or truncated
-            data = env.unwrapped.data
-            assert all(data.warning[i].number == 0 for i in range(mujoco.mjtWarning.mjNWARNING))
-            assert info["terminated_by"] != "unstable"
 
 
 def test_observation_layout_and_info():
@@ -143,57 +62,3 @@ def test_prong_hinges_are_passive_and_not_in_the_state():
     prong_adr = {model.jnt_qposadr[model.joint(f"prong_{s}_flex").id] for s in ("left", "right")}
     assert prong_adr.isdisjoint(set(unwrapped.arm_qpos_adr))
     assert all(model.actuator_trnid[i, 0] not in prong_adr for i in range(model.nu))
-
-
-def test_step_before_reset_raises():
-    env = gym.make("ClipInsertFixed-v0", use_camera=False).unwrapped
-    with pytest.raises(gym.error.ResetNeeded):
-        env.step(np.zeros(7))
-
-
-@pytest.mark.parametrize(
-    "action, message",
-    [
-        (np.zeros(6), "shape"),
-        (np.array([0, 0, np.nan, 0, 0, 0, 0]), "NaN"),
-        (np.array([0, 0, 0, np.inf, 0, 0, 0]), "inf"),
-    ],
-)
-def test_bad_actions_raise_value_error(action, message):
-    env = gym.make("ClipInsertFixed-v0", use_camera=False).unwrapped
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match=message):
-        env.step(action)
-
-
-def test_out_of_range_actions_are_clipped():
-    env_a = gym.make("ClipInsertFixed-v0", use_camera=False)
-    env_b = gym.make("ClipInsertFixed-v0", use_camera=False)
-    env_a.reset(seed=1)
-    env_b.reset(seed=1)
-    big = np.array([5.0, -5.0, 0.3, -0.2, 1.0, -1.0, 0.0])
-    obs_a, *_ = env_a.step(big)
-    obs_b, *_ = env_b.step(np.clip(big, -0.1, 0.1))
-    np.testing.assert_array_equal(obs_a["state"], obs_b["state"])
-
-
-@pytest.mark.parametrize(
-    "kwargs, message",
-    [
-        ({"render_mode": "ascii"}, "render_mode"),
-        ({"tilt_range": (0.05, -0.05)}, "tilt_range"),
-        ({"compliance": -1.0}, "compliance"),
-    ],
-)
-def test_bad_constructor_arguments(kwargs, message):
-    with pytest.raises(ValueError, match=message):
-        gym.make("ClipInsertFixed-v0", **kwargs)
-
-
-def test_rgb_array_render():
-    env = gym.make("ClipInsertFixed-v0", render_mode="rgb_array", use_camera=False)
-    env.reset(seed=0)
-    frame = env.render()
-    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
-    assert frame.std() > 5
-    env.close()

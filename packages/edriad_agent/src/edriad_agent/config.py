@@ -123,8 +123,8 @@ class EDRIADConfig:
     """Behaviour-cloning baseline: the actor is trained by L_BC alone (no decay), no critic."""
 
     # --- Run ----------------------------------------------------------------------------------
-    total_env_steps: int = 20_000
-    """Environment steps of the run (S at the end)."""
+    total_env_steps: int = 6000
+    """Environment steps of the run (S at the end); the paper's protocol is 6000."""
     seed: int = 0
     """Seed of networks, replay sampling, exploration noise and the env's first reset."""
     precision: Precision = "float32"

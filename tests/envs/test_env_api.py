@@ -1,4 +1,5 @@
-"""Gymnasium API conformance of the peg insertion envs: checkers, determinism, pickling, errors."""
+"""Gymnasium API conformance of every registered insertion env: checkers, determinism,
+pickling, no MuJoCo warnings, bad input. Task-specific checks are in test_<task>_env_api.py."""
 
 from __future__ import annotations
 
@@ -13,10 +14,12 @@ from gymnasium.utils.env_checker import check_env
 
 import insertion_envs
 
-PEG_IDS = [i for i in insertion_envs.ENV_IDS if i.startswith("PegInsert")]
+ENV_IDS = list(insertion_envs.ENV_IDS)
+#: One id per task, for the checks that the socket randomisation cannot change.
+FIXED_IDS = [i for i in ENV_IDS if "Fixed" in i]
 
 
-@pytest.mark.parametrize("env_id", PEG_IDS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_gymnasium_check_env(env_id):
     env = gym.make(env_id)
     with warnings.catch_warnings(record=True) as caught:
@@ -29,7 +32,7 @@ def test_gymnasium_check_env(env_id):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", PEG_IDS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_stable_baselines3_check_env(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -57,7 +60,7 @@ def _assert_same(a, b):
         np.testing.assert_array_equal(oa["image"], ob["image"])
 
 
-@pytest.mark.parametrize("env_id", PEG_IDS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_seeded_reset_is_deterministic(env_id):
     env_a, env_b = gym.make(env_id), gym.make(env_id)
     _assert_same(_rollout(env_a, seed=3), _rollout(env_b, seed=3))
@@ -66,11 +69,11 @@ def test_seeded_reset_is_deterministic(env_id):
     assert not np.array_equal(obs_other["state"], obs_again["state"])
 
 
-@pytest.mark.parametrize("env_id", PEG_IDS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_env_pickles_and_keeps_its_arguments(env_id):
-    env = gym.make(env_id, compliance=0.03, use_camera=False)
+    env = gym.make(env_id, compliance=0.03, use_camera=False, max_tilt=0.3)
     clone = pickle.loads(pickle.dumps(env))
-    assert clone.unwrapped.compliance == 0.03
+    assert clone.unwrapped.compliance == 0.03 and clone.unwrapped.max_tilt == 0.3
     assert "image" not in clone.observation_space.spaces
     first, second = _rollout_state(env), _rollout_state(clone)
     np.testing.assert_array_equal(first, second)
@@ -83,7 +86,7 @@ def _rollout_state(env):
     return obs["state"]
 
 
-@pytest.mark.parametrize("env_id", PEG_IDS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_random_episode_raises_no_mujoco_warning(env_id):
     env = gym.make(env_id, use_camera=False)
     rng = np.random.default_rng(0)
@@ -98,21 +101,24 @@ def test_random_episode_raises_no_mujoco_warning(env_id):
             assert info["terminated_by"] != "unstable"
 
 
-def test_observation_layout():
-    env = gym.make("PegInsertFixed-v0")
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_observation_layout(env_id):
+    env = gym.make(env_id)
     obs, info = env.reset(seed=0)
     assert obs["state"].shape == (24,) and obs["image"].shape == (128, 128, 3)
     assert obs["image"].dtype == np.uint8
     unwrapped = env.unwrapped
     np.testing.assert_allclose(obs["state"][:7], unwrapped.data.qpos[unwrapped.arm_qpos_adr])
+    np.testing.assert_allclose(obs["state"][7:14], unwrapped.data.qvel[unwrapped.arm_dofs])
     np.testing.assert_allclose(obs["state"][21:], unwrapped.data.site_xpos[unwrapped._ee_site])
     assert obs["image"].std() > 5, "the wrist camera image is blank"
     assert set(info) >= {"is_success", "inserted", "terminated_by", "socket_pose"}
     assert info["terminated_by"] is None and not info["is_success"]
 
 
-def test_step_before_reset_raises():
-    env = gym.make("PegInsertFixed-v0", use_camera=False).unwrapped
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_step_before_reset_raises(env_id):
+    env = gym.make(env_id, use_camera=False).unwrapped
     with pytest.raises(gym.error.ResetNeeded):
         env.step(np.zeros(7))
 
@@ -126,16 +132,18 @@ def test_step_before_reset_raises():
         (np.array([0, 0, 0, np.inf, 0, 0, 0]), "inf"),
     ],
 )
-def test_bad_actions_raise_value_error(action, message):
-    env = gym.make("PegInsertFixed-v0", use_camera=False).unwrapped
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_bad_actions_raise_value_error(env_id, action, message):
+    env = gym.make(env_id, use_camera=False).unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
         env.step(action)
 
 
-def test_out_of_range_actions_are_clipped():
-    env_a = gym.make("PegInsertFixed-v0", use_camera=False)
-    env_b = gym.make("PegInsertFixed-v0", use_camera=False)
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_out_of_range_actions_are_clipped(env_id):
+    env_a = gym.make(env_id, use_camera=False)
+    env_b = gym.make(env_id, use_camera=False)
     env_a.reset(seed=1)
     env_b.reset(seed=1)
     big = np.array([5.0, -5.0, 0.3, -0.2, 1.0, -1.0, 0.0])
@@ -149,16 +157,19 @@ def test_out_of_range_actions_are_clipped():
     [
         ({"render_mode": "ascii"}, "render_mode"),
         ({"pan_range": (0.2, -0.2)}, "pan_range"),
+        ({"tilt_range": (0.05, -0.05)}, "tilt_range"),
         ({"compliance": -1.0}, "compliance"),
     ],
 )
-def test_bad_constructor_arguments(kwargs, message):
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_bad_constructor_arguments(env_id, kwargs, message):
     with pytest.raises(ValueError, match=message):
-        gym.make("PegInsertFixed-v0", **kwargs)
+        gym.make(env_id, **kwargs)
 
 
-def test_rgb_array_render():
-    env = gym.make("PegInsertFixed-v0", render_mode="rgb_array", use_camera=False)
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_rgb_array_render(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", use_camera=False)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
