@@ -9,9 +9,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from push_helpers import move_away_at_full_speed, push_into_socket_face
 
 from insertion_envs.clip_env import HOUSING
-from insertion_envs.controllers import CartesianController, PrivilegedInserter
+from insertion_envs.controllers import PrivilegedInserter
 
 VARIANTS = ["ClipInsertFixed-v0", "ClipInsertLessRandom-v0", "ClipInsertRandom-v0"]
 #: A clip needs a firmer push than a peg: the descent's target runs 5 mm ahead of the tip
@@ -81,30 +82,9 @@ def test_prong_flexion_never_shows_in_the_state():
     assert peak > 0.03
 
 
-def push_into_housing_face(compliance, steps=12):
-    """Clip 1 cm beside the holes (prongs over the housing's face), just above it, then a push
-    at full joint speed towards a point 3 cm below the face. Peak contact force per step."""
-    env = gym.make("ClipInsertFixed-v0", use_camera=False, compliance=compliance).unwrapped
-    env.reset(seed=0)
-    controller = CartesianController(env)
-    opening, frame = env.socket_frame()
-    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
-    for _ in range(15):
-        env.step(controller.action(beside, env.plug_tip()[1]))
-    below = beside - 0.03 * frame[:, 2]
-    forces = []
-    for _ in range(steps):
-        action = controller.action(below, env.plug_tip()[1])
-        action *= 0.1 / np.abs(action).max()  # full speed
-        _, _, terminated, _, info = env.step(action)
-        assert not terminated, info["terminated_by"]
-        forces.append(info["max_contact_force"])
-    return np.array(forces)
-
-
 def test_admittance_bounds_contact_force_when_pushing_into_the_housing():
-    compliant = push_into_housing_face(compliance=0.05)
-    stiff = push_into_housing_face(compliance=0.0)
+    compliant = push_into_socket_face("ClipInsertFixed-v0", compliance=0.05)
+    stiff = push_into_socket_face("ClipInsertFixed-v0", compliance=0.0)
     assert compliant[0] > 1.0, "the clip never touched the housing"
     assert compliant[4:].max() < 10.0
     # Without the admittance layer the servo winds up: the force grows to tens of newtons and
@@ -114,14 +94,7 @@ def test_admittance_bounds_contact_force_when_pushing_into_the_housing():
 
 
 def test_full_speed_away_from_the_housing_ends_by_the_workspace_rule():
-    env = gym.make("ClipInsertRandom-v0", use_camera=False)
-    env.reset(seed=0)
-    controller = CartesianController(env.unwrapped)
-    for _ in range(39):
-        action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
-        _, reward, terminated, _, info = env.step(action)
-        if terminated:
-            break
+    terminated, reward, info = move_away_at_full_speed("ClipInsertRandom-v0")
     assert terminated and info["terminated_by"] == "workspace" and reward == 0.0
 
 

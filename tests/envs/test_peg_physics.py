@@ -6,8 +6,9 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from push_helpers import move_away_at_full_speed, push_into_socket_face
 
-from insertion_envs.controllers import CartesianController, PrivilegedInserter
+from insertion_envs.controllers import PrivilegedInserter
 
 VARIANTS = ["PegInsertFixed-v0", "PegInsertLessRandom-v0", "PegInsertRandom-v0"]
 
@@ -40,30 +41,9 @@ def test_aimed_two_mm_off_the_axis_does_not_insert(env_id):
         assert abs(info["insertion_depth"]) < 0.002
 
 
-def push_into_socket_face(compliance, steps=12):
-    """Plug tip 1 cm beside the hole, just above the socket face, then a push at full joint
-    speed towards a point 3 cm below the face. Returns the peak contact force of each step."""
-    env = gym.make("PegInsertFixed-v0", use_camera=False, compliance=compliance).unwrapped
-    env.reset(seed=0)
-    controller = CartesianController(env)
-    opening, frame = env.socket_frame()
-    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
-    for _ in range(15):
-        env.step(controller.action(beside, env.plug_tip()[1]))
-    below = beside - 0.03 * frame[:, 2]
-    forces = []
-    for _ in range(steps):
-        action = controller.action(below, env.plug_tip()[1])
-        action *= 0.1 / np.abs(action).max()  # full speed
-        _, _, terminated, _, info = env.step(action)
-        assert not terminated, info["terminated_by"]
-        forces.append(info["max_contact_force"])
-    return np.array(forces)
-
-
 def test_admittance_bounds_contact_force_when_pushing_into_the_socket():
-    compliant = push_into_socket_face(compliance=0.05)
-    stiff = push_into_socket_face(compliance=0.0)
+    compliant = push_into_socket_face("PegInsertFixed-v0", compliance=0.05)
+    stiff = push_into_socket_face("PegInsertFixed-v0", compliance=0.0)
     assert compliant[0] > 1.0, "the plug never touched the socket face"
     # With the admittance layer the push settles at a few newtons (sigma * tau = v_a) ...
     assert compliant[4:].max() < 10.0
@@ -73,14 +53,7 @@ def test_admittance_bounds_contact_force_when_pushing_into_the_socket():
 
 
 def test_full_speed_away_from_the_socket_ends_by_the_workspace_rule():
-    env = gym.make("PegInsertRandom-v0", use_camera=False)
-    env.reset(seed=0)
-    controller = CartesianController(env.unwrapped)
-    for _ in range(39):
-        action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
-        _, reward, terminated, truncated, info = env.step(action)
-        if terminated:
-            break
+    terminated, reward, info = move_away_at_full_speed("PegInsertRandom-v0")
     assert terminated and info["terminated_by"] == "workspace" and reward == 0.0
 
 

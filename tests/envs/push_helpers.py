@@ -1,0 +1,44 @@
+"""Scripted pushes shared by the peg and clip physics tests."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from insertion_envs.controllers import CartesianController
+
+
+def push_into_socket_face(env_id: str, compliance: float, steps: int = 12) -> np.ndarray:
+    """The held part 1 cm beside the opening, just above the socket's face, then a push at
+    full joint speed towards a point 3 cm below the face. Returns each step's peak contact
+    force (N)."""
+    env = gym.make(env_id, use_camera=False, compliance=compliance).unwrapped
+    env.reset(seed=0)
+    controller = CartesianController(env)
+    opening, frame = env.socket_frame()
+    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
+    for _ in range(15):
+        env.step(controller.action(beside, env.plug_tip()[1]))
+    below = beside - 0.03 * frame[:, 2]
+    forces = []
+    for _ in range(steps):
+        action = controller.action(below, env.plug_tip()[1])
+        action *= 0.1 / np.abs(action).max()  # full speed
+        _, _, terminated, _, info = env.step(action)
+        assert not terminated, info["terminated_by"]
+        forces.append(info["max_contact_force"])
+    return np.array(forces)
+
+
+def move_away_at_full_speed(env_id: str) -> tuple[bool, float, dict]:
+    """Straight up, away from the socket, at full joint speed, until the episode ends (or
+    39 steps). Returns (terminated, last reward, last info)."""
+    env = gym.make(env_id, use_camera=False)
+    env.reset(seed=0)
+    controller = CartesianController(env.unwrapped)
+    for _ in range(39):
+        action = controller.twist_to_action(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+        _, reward, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    return terminated, reward, info
