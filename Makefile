@@ -24,8 +24,9 @@ $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	$(PY) -m pip install --quiet $(addprefix -e ,$(EXTRAS))
 	touch $@
 
+# Passive OpenMP waiting: on a shared 2-core machine spinning threads slowed updates 10x.
 demo: install
-	$(PY) examples/peg_demo.py $(DEMO_ARGS)
+	OMP_WAIT_POLICY=PASSIVE $(PY) examples/peg_demo.py $(DEMO_ARGS)
 
 test: install
 	$(PY) -m pytest
