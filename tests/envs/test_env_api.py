@@ -175,3 +175,21 @@ def test_rgb_array_render(env_id):
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
     assert frame.std() > 5
     env.close()
+
+
+def test_headless_rendering_needs_no_settings_even_after_importing_mujoco_first():
+    """Without a display and without MUJOCO_GL, the wrist camera and render() still work,
+    although mujoco (which picks its GL backend on import) was imported first."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import mujoco, gymnasium as gym, insertion_envs\n"
+        "env = gym.make('PegInsertFixed-v0', render_mode='rgb_array')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "assert obs['image'].std() > 5 and env.render().std() > 5\n"
+    )
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    result = subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True)
+    assert result.returncode == 0, result.stderr.decode()[-2000:]
