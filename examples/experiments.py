@@ -2,6 +2,7 @@
 
     edriad experiment peg_random --file examples/experiments.py --seeds 4
     edriad plot runs/experiments/peg_random
+    edriad tune peg_random --file examples/experiments.py --seeds 8 --num-samples 20
 
 Each trial is the whole pipeline (``pipeline.py``): demos -> reward classifiers -> agent ->
 ground-truth evaluation. Demos and reward models are made once per env (and per demo seed) and
@@ -19,7 +20,14 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from pipeline import PipelineConfig, RunPaths, demos_stage, reward_stage, run_pipeline  # noqa: E402
+from pipeline import (  # noqa: E402
+    PipelineConfig,
+    RunPaths,
+    demos_stage,
+    read_metrics,
+    reward_stage,
+    run_pipeline,
+)
 
 import edriad_agent  # noqa: E402
 from edriad_agent.experiments import Experiment  # noqa: E402
@@ -40,12 +48,15 @@ def exclusive(lock_file: Path):
 def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str, Any]:
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
-    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``eval_episodes``."""
+    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``eval_episodes``, and
+    ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here).
+    The result is the evaluation plus ``total_reward``, the reward summed over training."""
     preset = edriad_agent.PRESETS[params.get("preset", "paper")]()
     agent = edriad_agent.with_variant(preset, params.get("agent_variant", "edriad"))
     overrides = {"total_env_steps": params.get("env_steps", 6000), "progress_bar": False}
     if "pretrain_updates" in params:
         overrides["pretrain_updates"] = params["pretrain_updates"]
+    overrides.update(params.get("agent_overrides", {}))
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
@@ -71,7 +82,9 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         report({"env_steps": row["env_steps"], "success_rate": row["charts/success_rate"],
                 "reward_per_step": row["charts/reward_per_step"]})  # fmt: skip
 
-    return run_pipeline(paths, config, on_episode_end)
+    evaluation = run_pipeline(paths, config, on_episode_end)
+    returns = read_metrics(paths.agent / "metrics.csv")["charts/episode_return"]
+    return {**evaluation, "total_reward": float(returns.sum())}
 
 
 def _grid(**variants: dict[str, Any]) -> dict[str, dict[str, Any]]:

@@ -1,4 +1,4 @@
-"""Command line: ``edriad train``, ``edriad eval``, ``edriad experiment``, ``edriad plot``.
+"""Command line: ``edriad train``, ``eval``, ``experiment``, ``plot`` and ``tune``.
 
     edriad train --env Pendulum-v1 --preset fast --total-env-steps 400 --out runs/pendulum
     edriad train --env PegInsertRandom-v0 --env-module insertion_envs --demos <minari id|path>
@@ -6,6 +6,7 @@
     edriad eval --checkpoint runs/pendulum --episodes 10
     edriad experiment peg_random --file examples/experiments.py --seeds 4 [--address ray://...]
     edriad plot runs/experiments/peg_random
+    edriad tune peg_random --file examples/experiments.py --space critic_lr=1e-4:1e-2 --seeds 8
 
 Every field of :class:`edriad_agent.config.EDRIADConfig` is an option (``--actor-lr``,
 ``--no-use-bc``, ``--obs-groups 7 7 7 3 8`` ...). ``--preset`` (paper|fast) and ``--variant``
@@ -154,6 +155,44 @@ class PlotArgs:
     title: str | None = None
 
 
+@dataclass
+class TuneArgs:
+    name: tyro.conf.Positional[str]
+    """Experiment whose trial function scores each hyperparameter set."""
+    space: tuple[str, ...] = ("critic_lr=1e-4:1e-2:log", "actor_lr=1e-6:1e-4:log")
+    """Search dimensions, ``field=low:high[:log|linear]`` (EDRIADConfig fields)."""
+    file: Path = Path("examples/experiments.py")
+    """Python file defining ``EXPERIMENTS``."""
+    num_samples: int = 20
+    """Hyperparameter sets to try."""
+    seeds: int = 8
+    """Runs per set, averaged (the paper: 8)."""
+    metric: str = "total_reward"
+    """Key of the trial's result to maximise (the paper: total reward within 6000 steps)."""
+    variant: str | None = None
+    """Variant of the experiment (default: its first)."""
+    storage: Path = Path("runs/tuning")
+    address: str | None = None
+    """An existing Ray cluster; default: a local Ray."""
+    cpus_per_trial: float = 2.0
+    seed: int = 0
+    """Seed of the GP sampler."""
+
+
+def _tune(argv: Sequence[str]) -> int:
+    args = tyro.cli(TuneArgs, args=list(argv), prog="edriad tune")
+    from edriad_agent.tuning import Range, tune_experiment
+
+    space = dict(Range.parse(text) for text in args.space)
+    summary = tune_experiment(
+        args.file, args.name, space, num_samples=args.num_samples, seeds=args.seeds,
+        metric=args.metric, variant=args.variant, storage=args.storage, address=args.address,
+        cpus_per_trial=args.cpus_per_trial, seed=args.seed,
+    )  # fmt: skip
+    print(json.dumps(summary["best"], default=float))
+    return 0
+
+
 def _experiment(argv: Sequence[str]) -> int:
     args = tyro.cli(ExperimentArgs, args=list(argv), prog="edriad experiment")
     from edriad_agent.experiments import run_experiment
@@ -175,7 +214,13 @@ def _plot(argv: Sequence[str]) -> int:
     return 0
 
 
-COMMANDS = {"train": _train, "eval": _eval, "experiment": _experiment, "plot": _plot}
+COMMANDS = {
+    "train": _train,
+    "eval": _eval,
+    "experiment": _experiment,
+    "plot": _plot,
+    "tune": _tune,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
