@@ -117,6 +117,17 @@ EXPERIMENTS = {
         ),  # fmt: skip
         "Question 1: visual features vs none on fixed, less random and random sockets.",
     ),
+    "clip_bc": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                f"{agent}-{variant}": {"env_id": f"ClipInsert{variant}-v0", "agent_variant": agent}
+                for agent in ("edriad", "bc_only")
+                for variant in ("Fixed", "Random")
+            }
+        ),  # fmt: skip
+        "Question 2: EDRIAD vs behaviour cloning on the clip, fixed and random housing.",
+    ),
     "peg_ablations": Experiment(
         insertion_trial,
         _grid(
@@ -141,5 +152,10 @@ EXPERIMENTS = {
             }
         ),  # fmt: skip
         "Question 4: pretraining updates with and without the stabilising losses.",
+    ),
+    "clip_long": Experiment(
+        insertion_trial,
+        _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),
+        "The long clip run: 30000 steps (paper: keeps improving, 98 %).",
     ),
 }
