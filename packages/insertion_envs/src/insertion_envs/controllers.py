@@ -14,6 +14,46 @@ import numpy as np
 from insertion_envs.base_env import MAX_JOINT_VELOCITY, START_ORIENTATION, InsertionEnv
 from insertion_envs.kinematics import damped_least_squares, orientation_error, site_jacobian
 
+#: Damping of the least-squares solve. Near a singularity it trades tracking accuracy for
+#: bounded joint speeds; 0.02 keeps the tracking error in the free workspace under 1 %.
+DEFAULT_DAMPING = 0.02
+
+#: A joint this close (rad) to a limit may only move away from it.
+LIMIT_MARGIN = 0.02
+
+
+def twist_to_joint_velocities(
+    jacobian: np.ndarray,
+    twist: np.ndarray,
+    q: np.ndarray | None = None,
+    joint_limits: np.ndarray | None = None,
+    damping: float = DEFAULT_DAMPING,
+    max_joint_velocity: float = MAX_JOINT_VELOCITY,
+) -> np.ndarray:
+    """Joint velocities (7,) realising ``twist`` (linear m/s, angular rad/s) within the bounds.
+
+    Joints within ``LIMIT_MARGIN`` of a limit and commanded further into it are removed from
+    the solve (their column zeroed) so the others make up for them, instead of the arm
+    stalling against the limit. The result is scaled as a whole so that the largest joint
+    speed is ``max_joint_velocity``: the direction of motion is kept, only slowed.
+    """
+    twist = np.asarray(twist, dtype=float)
+    if twist.shape != (6,):
+        raise ValueError(f"twist must have shape (6,) (linear, angular), got {twist.shape}")
+    jac = np.array(jacobian, dtype=float)
+    qdot = damped_least_squares(jac, twist, damping)
+    if q is not None and joint_limits is not None:
+        lo, hi = joint_limits[:, 0] + LIMIT_MARGIN, joint_limits[:, 1] - LIMIT_MARGIN
+        blocked = ((q <= lo) & (qdot < 0)) | ((q >= hi) & (qdot > 0))
+        if blocked.any():
+            jac[:, blocked] = 0.0
+            qdot = damped_least_squares(jac, twist, damping)
+            qdot[blocked] = 0.0
+    peak = float(np.abs(qdot).max())
+    if peak > max_joint_velocity:
+        qdot *= max_joint_velocity / peak
+    return qdot
+
 
 def aligned_orientation(socket_axis: np.ndarray, socket_x: np.ndarray | None = None) -> np.ndarray:
     """Flange orientation with the plug along ``-socket_axis``, turned as at the start; or, given
@@ -43,7 +83,7 @@ class CartesianController:
         gain: float = 4.0,
         rotation_gain: float = 5.0,
         max_speed: float = 0.03,
-        damping: float = 0.02,
+        damping: float = DEFAULT_DAMPING,
     ):
         self.env, self.gain, self.max_speed, self.damping = env, gain, max_speed, damping
         self.rotation_gain = rotation_gain
@@ -52,11 +92,7 @@ class CartesianController:
         """Joint velocities realising a tip twist (linear m/s, angular rad/s), within bounds."""
         env = self.env
         jac = site_jacobian(env.model, env.data, env.tip_site, env.arm_dofs)
-        qdot = damped_least_squares(jac, twist, self.damping)
-        peak = np.abs(qdot).max()
-        if peak > MAX_JOINT_VELOCITY:
-            qdot *= MAX_JOINT_VELOCITY / peak
-        return qdot.astype(np.float32)
+        return twist_to_joint_velocities(jac, twist, damping=self.damping).astype(np.float32)
 
     def action(self, target_pos: np.ndarray, target_mat: np.ndarray) -> np.ndarray:
         tip, flange = self.env.plug_tip()

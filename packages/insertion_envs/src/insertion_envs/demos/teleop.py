@@ -22,13 +22,12 @@ import mujoco
 import numpy as np
 
 from insertion_envs.base_env import MAX_JOINT_VELOCITY, InsertionEnv
-from insertion_envs.kinematics import damped_least_squares, orientation_error, site_jacobian
-
-#: Damping of the least-squares solve. Near a singularity it trades tracking accuracy for
-#: bounded joint speeds; 0.02 keeps the tracking error in the free workspace under 1 %.
-DEFAULT_DAMPING = 0.02
-#: A joint this close (rad) to a limit may only move away from it.
-LIMIT_MARGIN = 0.02
+from insertion_envs.controllers import (  # noqa: F401  (re-exported: the teleop core)
+    DEFAULT_DAMPING,
+    LIMIT_MARGIN,
+    twist_to_joint_velocities,
+)
+from insertion_envs.kinematics import orientation_error, site_jacobian
 
 
 class Kinematics(Protocol):
@@ -80,39 +79,6 @@ class MujocoKinematics:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         self._update(q)
         return site_jacobian(self.model, self.data, self.site, self.dofs)
-
-
-def twist_to_joint_velocities(
-    jacobian: np.ndarray,
-    twist: np.ndarray,
-    q: np.ndarray | None = None,
-    joint_limits: np.ndarray | None = None,
-    damping: float = DEFAULT_DAMPING,
-    max_joint_velocity: float = MAX_JOINT_VELOCITY,
-) -> np.ndarray:
-    """Joint velocities (7,) realising ``twist`` (linear m/s, angular rad/s) within the bounds.
-
-    Joints within ``LIMIT_MARGIN`` of a limit and commanded further into it are removed from
-    the solve (their column zeroed) so the others make up for them, instead of the arm
-    stalling against the limit. The result is scaled as a whole so that the largest joint
-    speed is ``max_joint_velocity``: the direction of motion is kept, only slowed.
-    """
-    twist = np.asarray(twist, dtype=float)
-    if twist.shape != (6,):
-        raise ValueError(f"twist must have shape (6,) (linear, angular), got {twist.shape}")
-    jac = np.array(jacobian, dtype=float)
-    qdot = damped_least_squares(jac, twist, damping)
-    if q is not None and joint_limits is not None:
-        lo, hi = joint_limits[:, 0] + LIMIT_MARGIN, joint_limits[:, 1] - LIMIT_MARGIN
-        blocked = ((q <= lo) & (qdot < 0)) | ((q >= hi) & (qdot > 0))
-        if blocked.any():
-            jac[:, blocked] = 0.0
-            qdot = damped_least_squares(jac, twist, damping)
-            qdot[blocked] = 0.0
-    peak = float(np.abs(qdot).max())
-    if peak > max_joint_velocity:
-        qdot *= max_joint_velocity / peak
-    return qdot
 
 
 def pose_twist(
