@@ -337,10 +337,6 @@ class InsertionEnv(gym.Env, EzPickle):
             **{k: v for k, v in insertion.items() if k != "is_success"},
         }
 
-    def __getstate__(self):
-        # Pickling goes through EzPickle (rebuilds from the constructor arguments).
-        return EzPickle.__getstate__(self)
-
 
 def _angle_from_down(axis: np.ndarray) -> float:
     return float(np.arccos(np.clip(-axis[2], -1.0, 1.0)))
