@@ -1,0 +1,58 @@
+"""Success rate of a saved EDRIAD policy on an insertion env, greedy or with the training
+exploration noise (Gaussian, std as a fraction of the action half-range), on ground truth.
+
+    .venv/bin/python examples/evaluate_checkpoint.py runs/demo1/agent/pretrained.pt \\
+        --models runs/demo1/reward_models --noise 0 0.1 0.3 --episodes 12
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from pipeline import PipelineConfig, make_env  # noqa: E402
+
+import edriad_agent  # noqa: E402
+
+
+def success_rate(policy, env, episodes: int, noise: float, seed: int) -> float:
+    rng = np.random.default_rng(seed)
+    successes = 0
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        done, success = False, False
+        while not done:
+            action = policy.agent_action(obs) + rng.normal(0.0, noise, policy.actor.act_dim)
+            env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0))
+            obs, _, terminated, truncated, info = env.step(env_action.astype(np.float32))
+            success = success or bool(info["is_success"])
+            done = terminated or truncated
+        successes += success
+    return successes / episodes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument("--models", type=Path, required=True, help="reward model folder")
+    parser.add_argument("--env", default="PegInsertRandom-v0")
+    parser.add_argument("--noise", type=float, nargs="+", default=[0.0])
+    parser.add_argument("--episodes", type=int, default=12)
+    parser.add_argument("--seed", type=int, default=500)
+    args = parser.parse_args()
+    from reward_vision import RewardEnsemble
+
+    env = make_env(PipelineConfig(env_id=args.env), RewardEnsemble.load(args.models))
+    policy = edriad_agent.load_policy(args.checkpoint, env)
+    for noise in args.noise:
+        rate = success_rate(policy, env, args.episodes, noise, args.seed)
+        print(f"{args.checkpoint} noise {noise}: success {rate:.2f} over {args.episodes}")
+
+
+if __name__ == "__main__":
+    main()
