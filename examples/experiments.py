@@ -21,6 +21,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pipeline import (  # noqa: E402
+    INSERTION_NOISE_STD,
     PipelineConfig,
     RunPaths,
     demos_stage,
@@ -53,7 +54,11 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     The result is the evaluation plus ``total_reward``, the reward summed over training."""
     preset = edriad_agent.PRESETS[params.get("preset", "paper")]()
     agent = edriad_agent.with_variant(preset, params.get("agent_variant", "edriad"))
-    overrides = {"total_env_steps": params.get("env_steps", 6000), "progress_bar": False}
+    overrides = {
+        "total_env_steps": params.get("env_steps", 6000),
+        "noise_std": INSERTION_NOISE_STD,
+        "progress_bar": False,
+    }
     if "pretrain_updates" in params:
         overrides["pretrain_updates"] = params["pretrain_updates"]
     overrides.update(params.get("agent_overrides", {}))

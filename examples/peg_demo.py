@@ -2,7 +2,8 @@
 PegInsertRandom-v0 with the visual reward -> ground-truth evaluation -> a short report.
 
 The agent uses the paper's hyperparameters with a shortened schedule (fewer environment steps
-than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU.
+than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU, and
+this task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD).
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps 1000]
 
@@ -19,7 +20,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from pipeline import PipelineConfig, RunPaths, log, reward_stage, run_pipeline  # noqa: E402
+from pipeline import (  # noqa: E402
+    INSERTION_NOISE_STD,
+    PipelineConfig,
+    RunPaths,
+    log,
+    reward_stage,
+    run_pipeline,
+)
 from report import insertion_gif, learning_curve, write_report  # noqa: E402
 
 import edriad_agent  # noqa: E402
@@ -36,13 +44,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--noise-std", type=float, default=INSERTION_NOISE_STD,
+        help="exploration noise, fraction of the action half-range (not given by the paper)",
+    )  # fmt: skip
+    parser.add_argument(
         "--preset", choices=sorted(edriad_agent.PRESETS), default="paper",
         help="agent hyperparameters: the paper's, or small networks for a quick check",
     )  # fmt: skip
     args = parser.parse_args(argv)
     run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
     preset = edriad_agent.PRESETS[args.preset]()
-    agent = dataclasses.replace(preset, total_env_steps=args.env_steps)
+    agent = dataclasses.replace(preset, total_env_steps=args.env_steps, noise_std=args.noise_std)
     config = PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,
         reward_steps=args.reward_steps, eval_episodes=args.eval_episodes, seed=args.seed,

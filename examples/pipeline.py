@@ -37,6 +37,17 @@ VISION_OFFSETS = (True, False, False, True, False)
 STATE_GROUPS = (7, 7, 7, 3)
 STATE_OFFSETS = (True, False, False, True)
 CONTROL_DT = 0.2  # s per env step (5 Hz)
+#: Exploration noise for the insertion tasks (the paper does not give one): std 0.03 of the
+#: action half-range. With the agent's generic default (0.1) the pretrained policy's success
+#: on PegInsertRandom fell from 0.42 to 0.25; with 0.03 it kept 0.42 (docs/RESULTS.md).
+INSERTION_NOISE_STD = 0.03
+
+
+def insertion_agent_config() -> edriad_agent.EDRIADConfig:
+    """The paper's hyperparameters, with this task's exploration noise."""
+    return dataclasses.replace(edriad_agent.paper(), noise_std=INSERTION_NOISE_STD)
+
+
 PRETRAINED_NAME = "pretrained.pt"
 
 
@@ -59,7 +70,7 @@ class PipelineConfig:
     """Greedy episodes of the final policy, scored on ground truth."""
     seed: int = 0
     """Seed of the demos, the agent and the evaluation."""
-    agent: edriad_agent.EDRIADConfig = field(default_factory=edriad_agent.paper)
+    agent: edriad_agent.EDRIADConfig = field(default_factory=insertion_agent_config)
     """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
 
 
@@ -121,11 +132,17 @@ def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def make_env(config: PipelineConfig, ensemble=None, **env_kwargs) -> gym.Env:
-    """The agent's env: state ++ features with the visual reward, or the state alone."""
+    """The agent's env: state ++ features with the visual reward, or the state alone.
+
+    With vision the episode ends on the visual reward (the paper's behaviour), never on the
+    ground truth: the env is made with ``terminate_on_success=False``, and ``info`` still
+    reports ``is_success`` for evaluation. (Ending on the ground truth would cut episodes at
+    the exact moment the plug reaches the success depth, before the classifiers see it in.)"""
     if config.vision:
         from reward_vision import VisualRewardWrapper
 
-        return VisualRewardWrapper(gym.make(config.env_id, **env_kwargs), ensemble)
+        env = gym.make(config.env_id, terminate_on_success=False, **env_kwargs)
+        return VisualRewardWrapper(env, ensemble, terminate_on_success=True)
     return _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
 
 
@@ -145,25 +162,34 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
     """Demos as the agent sees them: observations through the same features, rewards from
     the same visual classifiers as in interaction (the agent never sees ground truth).
 
-    A positive demo ends where the plug went in, as the agent's episodes do: the steps the
-    demonstrator held the plug in afterwards are classifier data, not agent transitions."""
+    A positive demo ends where the agent's episode would have: at the first visual reward
+    (or, without vision, the insertion); the steps the demonstrator held the plug in
+    afterwards are classifier data, not agent transitions."""
     episodes = []
     for episode in dataset.iterate_episodes():
-        inserted = np.flatnonzero(np.asarray(episode.infos["inserted"]))
-        end = int(inserted[0]) if len(inserted) else len(episode.actions)  # transitions kept
-        state = np.asarray(episode.observations["state"][: end + 1], np.float32)
+        # Where the agent's episode would have ended: at the first visual reward (vision) or
+        # the first ground-truth insertion (state only).
+        positive = bool(np.asarray(episode.infos["positive"])[0])
+        state = np.asarray(episode.observations["state"], np.float32)
         if config.vision:
-            images = np.asarray(episode.observations["image"][: end + 1])
-            features, visual_reward = ensemble.features_and_reward(images)
+            features, visual_reward = ensemble.features_and_reward(
+                np.asarray(episode.observations["image"])
+            )
             observations = np.concatenate([state, features], axis=1)
             rewards = visual_reward[1:].astype(np.float32)
+            ends = np.flatnonzero(rewards > 0)
         else:
             observations = state
-            rewards = np.asarray(episode.rewards[:end], np.float32)
+            rewards = np.asarray(episode.rewards, np.float32)
+            ends = np.flatnonzero(np.asarray(episode.infos["inserted"])[1:])
+        end = int(ends[0]) + 1 if len(ends) else len(episode.actions)  # transitions kept
+        observations, rewards = observations[: end + 1], rewards[:end]
         terminations = np.asarray(episode.terminations[:end], bool)
         truncations = np.asarray(episode.truncations[:end], bool)
-        if len(inserted):
+        if len(ends):
             terminations[-1], truncations[-1] = True, False
+        elif positive:  # in, but never rewarded: the agent's episode would have run on
+            terminations[:], truncations[-1] = False, True
         episodes.append(
             edriad_agent.DemoEpisode(
                 observations=observations,
@@ -171,7 +197,7 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
                 rewards=rewards,
                 terminations=terminations,
                 truncations=truncations,
-                positive=bool(np.asarray(episode.infos["positive"])[0]),
+                positive=positive,
             )
         )
     return episodes
@@ -244,15 +270,16 @@ def _rollouts(policy, env: gym.Env, episodes: int, seed: int) -> dict[str, Any]:
     successes, times = [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
-        done, steps, success = False, 0, False
+        done, steps, inserted_at = False, 0, None
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs))
             steps += 1
-            success = success or bool(info["is_success"])
+            if inserted_at is None and info["is_success"]:
+                inserted_at = steps  # ground truth; the episode ends on the visual reward
             done = terminated or truncated
-        successes.append(success)
-        if success:
-            times.append(steps * CONTROL_DT)
+        successes.append(inserted_at is not None)
+        if inserted_at is not None:
+            times.append(inserted_at * CONTROL_DT)
     return {
         "success_rate": float(np.mean(successes)),
         "insertion_time_s": float(np.mean(times)) if times else None,

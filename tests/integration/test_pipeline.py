@@ -60,10 +60,16 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     episode = next(iter(dataset.iterate_episodes()))  # a positive demo
     inserted_at = int(np.flatnonzero(episode.infos["inserted"])[0])
     assert inserted_at < len(episode.actions), "the demo holds the plug in after inserting"
-    images = np.asarray(episode.observations["image"][: inserted_at + 1])
+    images = np.asarray(episode.observations["image"])
+    rewards = ensemble.reward(images)[1:]
+    rewarded = np.flatnonzero(rewards > 0)
+    # The agent's demo ends at the first visual reward, as its own episodes do.
+    end = int(rewarded[0]) + 1 if len(rewarded) else len(episode.actions)
     first = demos[0]
-    assert first.positive and len(first.actions) == inserted_at
-    assert first.terminations[-1] and not first.terminations[:-1].any()
-    np.testing.assert_allclose(first.observations[:, 24:], ensemble.features(images))
-    np.testing.assert_array_equal(first.rewards, ensemble.reward(images)[1:])
+    assert first.positive and len(first.actions) == end
+    assert first.terminations[-1] == bool(len(rewarded)) and not first.terminations[:-1].any()
+    np.testing.assert_allclose(first.observations[:, 24:], ensemble.features(images[: end + 1]))
+    np.testing.assert_array_equal(first.rewards, rewards[:end])
+    # Ground truth never ends the agent's episodes: only the visual reward does.
+    assert env.unwrapped.terminate_on_success is False and env.terminate_on_success is True
     assert sum(d.positive for d in demos) == 3
