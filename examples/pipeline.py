@@ -131,7 +131,49 @@ def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
     return {k: round(float(ensemble[k]), 4) for k in keys if k in ensemble}
 
 
-def make_env(config: PipelineConfig, ensemble=None, **env_kwargs) -> gym.Env:
+class RewardAudit(gym.Wrapper):
+    """Saves the wrist image of every visually rewarded step, named by the ground truth
+    (``ep0012_step017_inserted.png`` or ``..._NOT_inserted.png``): the classifiers' false
+    positives that the agent finds are then there to look at."""
+
+    def __init__(self, env: gym.Env, camera: gym.Env, folder: Path):
+        super().__init__(env)
+        self.camera, self.folder, self.episode = camera, Path(folder), -1
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def reset(self, **kwargs):
+        self.episode, self.steps = self.episode + 1, 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        if reward > 0:
+            import imageio.v3 as iio
+
+            label = "inserted" if info["is_success"] else "NOT_inserted"
+            name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}.png"
+            iio.imwrite(self.folder / name, self.camera.last_image)
+        return obs, reward, terminated, truncated, info
+
+
+class _LastImage(gym.Wrapper):
+    """Keeps the last wrist image (for ``RewardAudit``)."""
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.last_image = obs["image"]
+        return obs, info
+
+    def step(self, action):
+        obs, *rest = self.env.step(action)
+        self.last_image = obs["image"]
+        return (obs, *rest)
+
+
+def make_env(
+    config: PipelineConfig, ensemble=None, audit_dir: Path | None = None, **env_kwargs
+) -> gym.Env:
     """The agent's env: state ++ features with the visual reward, or the state alone.
 
     With vision the episode ends on the visual reward (the paper's behaviour), never on the
@@ -142,7 +184,11 @@ def make_env(config: PipelineConfig, ensemble=None, **env_kwargs) -> gym.Env:
         from reward_vision import VisualRewardWrapper
 
         env = gym.make(config.env_id, terminate_on_success=False, **env_kwargs)
-        return VisualRewardWrapper(env, ensemble, terminate_on_success=True)
+        if audit_dir is None:
+            return VisualRewardWrapper(env, ensemble, terminate_on_success=True)
+        camera = _LastImage(env)
+        visual = VisualRewardWrapper(camera, ensemble, terminate_on_success=True)
+        return RewardAudit(visual, camera, audit_dir)
     return _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
 
 
@@ -223,7 +269,7 @@ def agent_stage(
     out = paths.agent
     resume = (out / "checkpoint.pt").exists()
     agent = agent_config(config)
-    env = make_env(config, ensemble)
+    env = make_env(config, ensemble, audit_dir=out / "rewarded_frames" if config.vision else None)
     log(
         ("resuming" if resume else "training") + f" EDRIAD for {agent.total_env_steps} env steps "
         f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"

@@ -47,6 +47,12 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert (tiny_run / "learning_curve.png").stat().st_size > 1000
     for path in ("demos/data/metadata.json", "reward_models/config.json", "agent/metrics.csv"):
         assert (tiny_run / path).exists(), path
+    # Every visually rewarded training step left its image, named by the ground truth.
+    frames = list((tiny_run / "agent" / "rewarded_frames").glob("*.png"))
+    rows = (tiny_run / "agent" / "metrics.csv").read_text().splitlines()[1:]
+    rewarded = sum(float(r.split(",")[3]) for r in rows)  # charts/episode_return
+    assert len(frames) == rewarded
+    assert all(f.stem.endswith(("_inserted", "_NOT_inserted")) for f in frames)
 
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
