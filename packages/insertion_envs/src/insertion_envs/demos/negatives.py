@@ -12,6 +12,9 @@ something:
   2-8 mm deep and holds there, short of the 15 mm that counts as inserted;
 * ``tilt_jam``: comes in tilted 0.12-0.2 rad and pushes, so the plug wedges on the rim;
 * ``hover``: hesitates above the socket and never commits to touching it.
+* ``past_the_edge``: goes down just beside the socket block, its tip below the block's face:
+  from the wrist camera the tip disappears behind the block as it would into the hole (an
+  agent trained without this negative found that the reward classifiers took it for inserted).
 
 The clip (``ClipInsert*``) keeps ``hover`` and ``tilt_jam`` as they are, and has its own
 ``miss_probe`` (a wider miss: a prong is 4 mm across) and ``stop_short`` (barbs on the lips, not
@@ -45,7 +48,7 @@ from insertion_envs.demos.scripted import (
     socket_basis,
 )
 from insertion_envs.demos.teleop import CartesianTeleop, pose_twist
-from insertion_envs.peg_env import SUCCESS_DEPTH
+from insertion_envs.peg_env import HOLE, SUCCESS_DEPTH
 
 #: Past this true depth (m) the guard retracts: 5 mm short of counting as inserted.
 GUARD_DEPTH = SUCCESS_DEPTH - 0.005
@@ -172,6 +175,30 @@ class MissAndProbe(NegativeDemonstrator):
         return np.array([*circle, -0.003])
 
 
+class PastTheEdge(NegativeDemonstrator):
+    """Lowers the plug 4-15 mm outside the socket block's edge, 3-8 mm below its face."""
+
+    name = "past_the_edge"
+    #: Distance (m) of the tip outside the block's edge, and depth below the face.
+    beyond_range = (0.004, 0.015)
+    depth_range = (0.003, 0.008)
+
+    def _setup(self) -> None:
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        direction = np.array([np.cos(angle), np.sin(angle)])
+        # To the block's square edge along that direction, then beyond it.
+        edge = HOLE.half_width / np.abs(direction).max()
+        self.point = (edge + self.rng.uniform(*self.beyond_range)) * direction
+        self.depth = self.rng.uniform(*self.depth_range)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, self.point):
+                return np.array([*self.point, 0.006])
+            self.phase = "down"
+        return np.array([*self.point, -self.depth])
+
+
 class StopShort(NegativeDemonstrator):
     """Goes for the hole, stops 2-8 mm in (or on the rim, if it misses) and holds."""
 
@@ -295,7 +322,9 @@ class MisalignedProngs(NegativeDemonstrator):
 
 #: Failure strategies per task (env id prefix), by name.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
-    "PegInsert": {cls.name: cls for cls in (MissAndProbe, StopShort, TiltAndJam, Hover)},
+    "PegInsert": {
+        cls.name: cls for cls in (MissAndProbe, StopShort, TiltAndJam, Hover, PastTheEdge)
+    },
     "ClipInsert": {
         cls.name: cls
         for cls in (
