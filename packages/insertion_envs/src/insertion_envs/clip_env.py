@@ -74,9 +74,9 @@ class ClipInsertEnv(InsertionEnv):
     ## Arguments
     As the peg task: ``gym.make("ClipInsertRandom-v0", compliance=0.05, joint_noise=0.005,
     use_camera=True, image_size=128, pan_range=(-0.2, 0.2), tilt_range=(-0.05, 0.05),
-    workspace_half_extent=(0.08, 0.08, 0.10), max_tilt=0.35, timestep=0.001,
-    render_mode=None)``. ``Fixed``: pan = tilt = 0; ``LessRandom``: pan +-0.1, tilt +-0.05;
-    ``Random``: pan +-0.2, tilt +-0.05 (rad).
+    workspace_half_extent=(0.08, 0.08, 0.10), max_tilt=0.35, terminate_on_success=True,
+    timestep=0.001, render_mode=None)``. ``Fixed``: pan = tilt = 0; ``LessRandom``: pan
+    +-0.1, tilt +-0.05; ``Random``: pan +-0.2, tilt +-0.05 (rad).
 
     ## Version History
     - v0: initial release.
