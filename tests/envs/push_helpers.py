@@ -42,3 +42,17 @@ def move_away_at_full_speed(env_id: str) -> tuple[bool, float, dict]:
         if terminated:
             break
     return terminated, reward, info
+
+
+def tilt_wrist_at_full_speed(env_id: str, max_tilt: float = 0.1) -> tuple[bool, dict]:
+    """Wrist pitch (joint 6) at full speed, which tilts the held part about a point close to
+    its tip, until the episode ends (or 40 steps). Returns (terminated, last info)."""
+    env = gym.make(env_id, use_camera=False, max_tilt=max_tilt)
+    env.reset(seed=0)
+    action = np.zeros(7)
+    action[5] = 0.1
+    for _ in range(40):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    return terminated, info

@@ -4,7 +4,6 @@ spaces and arguments as the peg envs, the prong states in ``info``, hidden prong
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import insertion_envs
@@ -37,15 +36,9 @@ def test_same_spaces_as_the_peg_envs():
     assert clip_off.observation_space == peg_off.observation_space
 
 
-def test_observation_layout_and_info():
-    env = gym.make("ClipInsertFixed-v0")
-    obs, info = env.reset(seed=0)
-    assert obs["state"].shape == (24,) and obs["image"].shape == (128, 128, 3)
-    assert obs["image"].dtype == np.uint8
-    unwrapped = env.unwrapped
-    np.testing.assert_allclose(obs["state"][:7], unwrapped.data.qpos[unwrapped.arm_qpos_adr])
-    np.testing.assert_allclose(obs["state"][7:14], unwrapped.data.qvel[unwrapped.arm_dofs])
-    assert obs["image"].std() > 5, "the wrist camera image is blank"
+def test_info_reports_each_prong():
+    # The observation layout is checked for every task in test_env_api.py.
+    _, info = gym.make("ClipInsertFixed-v0", use_camera=False).reset(seed=0)
     assert set(info) >= {"is_success", "inserted", "terminated_by", "socket_pose"} | PRONG_KEYS
     assert set(info) >= {"insertion_depth", "radial_offset", "max_contact_force"}
     assert info["prongs_seated"] == (False, False) and not info["inserted"]

@@ -9,7 +9,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from push_helpers import move_away_at_full_speed, push_into_socket_face
+from push_helpers import (
+    move_away_at_full_speed,
+    push_into_socket_face,
+    tilt_wrist_at_full_speed,
+)
 
 from insertion_envs.clip_env import HOUSING
 from insertion_envs.controllers import PrivilegedInserter
@@ -99,14 +103,7 @@ def test_full_speed_away_from_the_housing_ends_by_the_workspace_rule():
 
 
 def test_rotating_the_wrist_ends_by_the_orientation_rule():
-    env = gym.make("ClipInsertFixed-v0", use_camera=False, max_tilt=0.1)
-    env.reset(seed=0)
-    action = np.zeros(7)
-    action[5] = 0.1
-    for _ in range(40):
-        _, _, terminated, _, info = env.step(action)
-        if terminated:
-            break
+    terminated, info = tilt_wrist_at_full_speed("ClipInsertFixed-v0")
     assert terminated and info["terminated_by"] == "orientation"
 
 

@@ -6,7 +6,11 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from push_helpers import move_away_at_full_speed, push_into_socket_face
+from push_helpers import (
+    move_away_at_full_speed,
+    push_into_socket_face,
+    tilt_wrist_at_full_speed,
+)
 
 from insertion_envs.controllers import PrivilegedInserter
 
@@ -58,16 +62,8 @@ def test_full_speed_away_from_the_socket_ends_by_the_workspace_rule():
 
 
 def test_rotating_the_wrist_ends_by_the_orientation_rule():
-    env = gym.make("PegInsertFixed-v0", use_camera=False, max_tilt=0.1)
-    env.reset(seed=0)
-    action = np.zeros(7)
-    action[5] = 0.1  # wrist pitch: tilts the plug about a point close to the tip
-    for _ in range(40):
-        _, _, terminated, _, info = env.step(action)
-        if terminated:
-            break
-    assert terminated and info["terminated_by"] in {"orientation", "workspace"}
-    assert info["terminated_by"] == "orientation"
+    terminated, info = tilt_wrist_at_full_speed("PegInsertFixed-v0")
+    assert terminated and info["terminated_by"] == "orientation"
 
 
 def opening_positions(env_id, n=100):
