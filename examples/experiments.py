@@ -68,7 +68,7 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         positive=params.get("positive", 25),
         negative=params.get("negative", 25),
         reward_steps=params.get("reward_steps", 1000),
-        eval_episodes=params.get("eval_episodes", 20),
+        eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
         agent=dataclasses.replace(agent, **overrides),
     )

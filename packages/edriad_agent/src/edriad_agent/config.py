@@ -130,7 +130,8 @@ class EDRIADConfig:
     precision: Precision = "float32"
     """``float32``, or ``bfloat16``: learning updates under CPU autocast (faster with AMX)."""
     torch_threads: int = 0
-    """Intra-op threads of torch; 0 = the number of CPU cores available to the process."""
+    """Intra-op threads of torch; 0 = ``OMP_NUM_THREADS`` if set (Ray sets it per trial), else the
+    number of CPU cores available to the process."""
     fused_update: bool = True
     """Use the hand-written backward (``fused.py``) for float32 distributional updates; False:
     autograd for every update. Same gradients up to float rounding."""

@@ -48,7 +48,13 @@ METRIC_NAMES = (
 
 
 def set_torch_threads(n: int) -> int:
-    """Set torch's intra-op threads (0 = the cores this process may use); returns the number."""
+    """Set torch's intra-op threads; returns the number.
+
+    0 means ``OMP_NUM_THREADS`` when it is set (Ray sets it to a trial's reserved CPUs, so two
+    trials sharing two cores do not each start two spinning threads), else the cores this process
+    may use."""
+    if n <= 0 and os.environ.get("OMP_NUM_THREADS", "").isdigit():
+        n = int(os.environ["OMP_NUM_THREADS"])
     if n <= 0:
         try:
             n = len(os.sched_getaffinity(0))
