@@ -102,8 +102,16 @@ def believed_socket_x(env: InsertionEnv, axis: np.ndarray, yaw_error: float) -> 
 #: 20 mm/s, is what snaps it in; here the servo gain is 2, so a 10 mm lead and a 20 mm/s cap).
 #: Pushed as gently as the peg, prongs that went straight into their holes stall on the lips,
 #: which the descent takes for the socket face, and the search then drags them about.
+#: Approach speeds pace both demonstrators like the paper's human (about 6 s to insert, 8 s
+#: episodes), so that a learned policy has room to be faster than its teacher: the clip needs
+#: no search and would otherwise insert in under 4 s.
 TASK_DEFAULTS: dict[str, dict[str, float]] = {
-    "ClipInsertEnv": {"insert_lead": 0.010, "insert_speed": 0.02, "descend_speed": 0.02},
+    "ClipInsertEnv": {
+        "approach_speed": 0.012,
+        "insert_lead": 0.010,
+        "insert_speed": 0.02,
+        "descend_speed": 0.02,
+    },
 }
 
 
@@ -150,7 +158,7 @@ class ScriptedInserter:
         rng: np.random.Generator | None = None,
         noise: PoseNoise | None = None,
         approach_height: float = 0.006,
-        approach_speed: float = 0.03,
+        approach_speed: float | None = None,
         descend_speed: float | None = None,
         search_speed: float = 0.01,
         spiral_pitch: float = 0.0018,
@@ -167,7 +175,7 @@ class ScriptedInserter:
     ):
         given = {k: v for k, v in locals().items() if k in _TUNED and v is not None}
         params = {**_TUNED, **TASK_DEFAULTS.get(type(env).__name__, {}), **given}
-        descend_speed = params["descend_speed"]
+        approach_speed, descend_speed = params["approach_speed"], params["descend_speed"]
         press_depth, drop_depth = params["press_depth"], params["drop_depth"]
         insert_lead, contact_motion = params["insert_lead"], params["contact_motion"]
         below_belief, centring_compliance = params["below_belief"], params["centring_compliance"]
@@ -318,6 +326,7 @@ class ScriptedInserter:
 
 #: The constructor's defaults of the tuned parameters (the peg's), before ``TASK_DEFAULTS``.
 _TUNED: dict[str, float] = {
+    "approach_speed": 0.018,
     "descend_speed": 0.01,
     "press_depth": 0.002,
     "drop_depth": 0.0004,
