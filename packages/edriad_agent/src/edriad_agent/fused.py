@@ -26,7 +26,14 @@ from torch import Tensor
 from edriad_agent import losses
 from edriad_agent.replay import Batch
 
-_relu_backward = torch.ops.aten.threshold_backward
+_relu_backward_ = torch.ops.aten.threshold_backward.grad_input
+
+
+def _through_relu(g: Tensor, weight: Tensor, h: Tensor) -> Tensor:
+    """Gradient below a linear layer and the ReLU whose output was ``h``: ``(g @ W) * (h > 0)``,
+    the mask applied in place (one pass over the activations, no second buffer)."""
+    g = g.mm(weight)
+    return _relu_backward_(g, h, 0.0, grad_input=g)
 
 
 def _mlp_forward(layers, x: Tensor, keep: list[Tensor] | None = None) -> Tensor:
@@ -111,7 +118,7 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
         layer, h = layers[i], critic_acts[i - 1]
         torch.mm(g[:n].t(), h[:n], out=layer.weight.grad)
         torch.sum(g[:n], 0, out=layer.bias.grad)
-        g = _relu_backward(g.mm(layer.weight), h, 0.0)
+        g = _through_relu(g, layer.weight, h)
     torch.mm(g[:n].t(), torch.cat([obs, action], 1), out=first.weight.grad)
     torch.sum(g[:n], 0, out=first.bias.grad)
     dpi = g[n:].mm(w_act)
@@ -129,7 +136,7 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
         torch.mm(g.t(), h, out=layer.weight.grad)
         torch.sum(g, 0, out=layer.bias.grad)
         if i > 0:
-            g = _relu_backward(g.mm(layer.weight), h, 0.0)
+            g = _through_relu(g, layer.weight, h)
 
     critic_loss = td + w_demo * (cls + prog)
     actor_loss = w_ac * ac + w_demo * bc

@@ -34,7 +34,7 @@ def categorical_projection(
     (Bellemare et al. 2017, Algorithm 1). Returns (B, N) probabilities summing to the input mass.
     """
     n = atoms.shape[0]
-    v_min, v_max = atoms[0], atoms[-1]
+    v_min, v_max = float(atoms[0]), float(atoms[-1])  # Python floats: no 0-d tensor ops
     delta = (v_max - v_min) / (n - 1)
     tz = (rewards[:, None] + discounts[:, None] * atoms[None, :]).clamp(v_min, v_max)
     b = (tz - v_min) / delta
