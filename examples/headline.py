@@ -1,0 +1,135 @@
+"""The headline figures of a finished experiment, as ``benchmarks/results/headline.json`` holds
+them and ``docs/RESULTS.md`` tabulates them.
+
+    python examples/headline.py runs/experiments/peg_random \\
+        --command "edriad experiment peg_random --file examples/experiments.py --seeds 2"
+
+Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.json`` and
+``agent/metrics.csv``), groups them by env id, and for each env writes one entry: the training
+success rate over the last 500 env steps at the end of the run (the paper's metric, exploration
+noise on) as the mean over seeds with its standard error and per seed, the greedy ground-truth
+evaluation of the final and the pretrained policy, the learned policy's mean insertion time and
+the demonstrator's. Only finished trials (those with a ``result.json``) count; the seeds and env
+steps written are the ones found, never the protocol's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from pipeline import read_metrics  # noqa: E402
+
+HEADLINE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "headline.json"
+
+
+def _mean(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return float(np.mean(known)) if known else None
+
+
+def _standard_error(values: list[float]) -> float:
+    return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
+
+
+def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
+    """One finished trial's figures, or None if it has not finished."""
+    result_file = trial_dir / "result.json"
+    if not result_file.is_file():
+        return None
+    result = json.loads(result_file.read_text())
+    metrics = read_metrics(trial_dir / "agent" / "metrics.csv")
+    if not len(metrics["env_steps"]):
+        raise ValueError(f"{trial_dir}: finished, but agent/metrics.csv has no rows")
+    return {
+        "trial": trial_dir.name,
+        "env_id": result["env_id"],
+        "env_steps": int(metrics["env_steps"][-1]),
+        "success_rate_last500": float(metrics["charts/success_rate"][-1]),
+        "greedy_eval_success_rate": result["success_rate"],
+        "pretrained_greedy_eval_success_rate": result["pretrained_success_rate"],
+        "insertion_time_s": result["insertion_time_s"],
+        "demonstrator_time_s": result["demonstrator_time_s"],
+        "eval_episodes": result["eval_episodes"],
+    }
+
+
+def headline(experiment_dir: Path, command: str) -> dict[str, dict[str, Any]]:
+    """Env id -> headline entry, over the experiment's finished trials."""
+    trials = sorted((experiment_dir / "trials").glob("*"))
+    if not trials:
+        raise FileNotFoundError(f"no trials under {experiment_dir / 'trials'}")
+    by_env: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for trial_dir in trials:
+        summary = trial_summary(trial_dir)
+        if summary is not None:
+            by_env[summary["env_id"]].append(summary)
+    if not by_env:
+        raise ValueError(f"no finished trial (with result.json) under {experiment_dir}")
+    entries = {}
+    for env_id, runs in by_env.items():
+        rates = [r["success_rate_last500"] for r in runs]
+        steps = sorted({r["env_steps"] for r in runs})
+        entries[env_id] = {
+            "success_rate_last500": float(np.mean(rates)),
+            "success_rate_last500_se": _standard_error(rates),
+            "success_rate_last500_per_seed": rates,
+            "seeds": len(runs),
+            "env_steps": steps[0] if len(steps) == 1 else steps,
+            "insertion_time_s": _mean([r["insertion_time_s"] for r in runs]),
+            "demonstrator_time_s": _mean([r["demonstrator_time_s"] for r in runs]),
+            "greedy_eval_success_rate": _mean([r["greedy_eval_success_rate"] for r in runs]),
+            "pretrained_greedy_eval_success_rate": _mean(
+                [r["pretrained_greedy_eval_success_rate"] for r in runs]
+            ),
+            "eval_episodes_per_seed": runs[0]["eval_episodes"],
+            "trials": [r["trial"] for r in runs],
+            "date": datetime.date.today().isoformat(),
+            "command": command,
+        }
+    return entries
+
+
+def markdown_rows(entries: dict[str, dict[str, Any]]) -> str:
+    """One table row per env: env, seeds, steps, success (mean +- s.e.), greedy final /
+    pretrained, insertion time learned / demonstrator."""
+
+    def seconds(v: float | None) -> str:
+        return "none inserted" if v is None else f"{v:.2f} s"
+
+    lines = []
+    for env_id, e in entries.items():
+        lines.append(
+            f"| {env_id} | {e['seeds']} | {e['env_steps']} | "
+            f"{e['success_rate_last500']:.2f} +- {e['success_rate_last500_se']:.2f} | "
+            f"{e['greedy_eval_success_rate']:.2f} / {e['pretrained_greedy_eval_success_rate']:.2f}"
+            f" | {seconds(e['insertion_time_s'])} / {seconds(e['demonstrator_time_s'])} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("experiment_dir", type=Path, help="<storage>/<experiment name>")
+    parser.add_argument("--command", required=True, help="the command that ran the experiment")
+    parser.add_argument("--out", type=Path, default=HEADLINE, help="JSON file to update")
+    args = parser.parse_args()
+    entries = headline(args.experiment_dir, args.command)
+    existing = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    existing.update(entries)
+    args.out.write_text(json.dumps(existing, indent=2) + "\n")
+    print(markdown_rows(entries))
+    print(f"wrote {', '.join(entries)} to {args.out}")
+
+
+if __name__ == "__main__":
+    main()

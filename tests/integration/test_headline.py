@@ -1,0 +1,54 @@
+"""examples/headline.py: the headline entry of an experiment comes from its finished trials."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+
+import headline  # noqa: E402
+
+
+def _trial(root: Path, name: str, rates: list[float], result: dict | None) -> None:
+    agent = root / "trials" / name / "agent"
+    agent.mkdir(parents=True)
+    lines = ["env_steps,charts/success_rate"]
+    lines += [f"{40 * (i + 1)},{r}" for i, r in enumerate(rates)]
+    (agent / "metrics.csv").write_text("\n".join(lines) + "\n")
+    if result is not None:
+        (root / "trials" / name / "result.json").write_text(json.dumps(result))
+
+
+def _result(success: float, time_s: float | None) -> dict:
+    return {"env_id": "PegInsertRandom-v0", "success_rate": success,
+            "pretrained_success_rate": 0.3, "insertion_time_s": time_s,
+            "demonstrator_time_s": 6.0, "eval_episodes": 50}  # fmt: skip
+
+
+def test_headline_averages_finished_trials_only(tmp_path):
+    _trial(tmp_path, "edriad-seed0", [0.2, 0.6], _result(0.5, 4.0))
+    _trial(tmp_path, "edriad-seed1", [0.1, 0.8], _result(0.7, None))
+    _trial(tmp_path, "edriad-seed2", [0.9], None)  # still running: not counted
+    entry = headline.headline(tmp_path, command="edriad experiment x")["PegInsertRandom-v0"]
+    assert entry["seeds"] == 2
+    assert entry["env_steps"] == 80
+    assert entry["success_rate_last500"] == pytest.approx(0.7)
+    assert entry["success_rate_last500_per_seed"] == [0.6, 0.8]
+    assert entry["success_rate_last500_se"] == pytest.approx(0.1)
+    assert entry["greedy_eval_success_rate"] == pytest.approx(0.6)
+    assert entry["insertion_time_s"] == pytest.approx(4.0)  # the seed without insertions skipped
+    assert entry["command"] == "edriad experiment x"
+    row = headline.markdown_rows({"PegInsertRandom-v0": entry})
+    assert row.startswith("| PegInsertRandom-v0 | 2 | 80 | 0.70 +- 0.10 | 0.60 / 0.30 |")
+
+
+def test_headline_without_finished_trials_is_an_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no trials"):
+        headline.headline(tmp_path, command="x")
+    _trial(tmp_path, "edriad-seed0", [0.5], None)
+    with pytest.raises(ValueError, match="no finished trial"):
+        headline.headline(tmp_path, command="x")
