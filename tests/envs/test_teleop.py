@@ -130,6 +130,24 @@ def test_keyboard_keys_become_twists_and_commands():
     np.testing.assert_allclose(twist, np.zeros(6))
 
 
+def test_keyboard_speed_keys_scale_both_speeds_within_range():
+    device = KeyboardDevice(linear_speed=0.01, angular_speed=0.1)
+    device.key_callback(GLFW_CODES["MINUS"])
+    device.key_callback(GLFW_CODES["MINUS"])
+    assert device.linear_speed == pytest.approx(0.0025)
+    assert device.angular_speed == pytest.approx(0.025)
+    assert device.status() == "speed 2.5 mm/s"
+    device.key_callback(ord("W"))
+    np.testing.assert_allclose(device.poll()[0], [0.0025, 0, 0, 0, 0, 0])
+    for _ in range(10):
+        device.key_callback(GLFW_CODES["MINUS"])
+    assert device.linear_speed == pytest.approx(0.001)  # clamped at the slowest
+    for _ in range(10):
+        device.key_callback(GLFW_CODES["EQUAL"])
+    assert device.linear_speed == pytest.approx(0.04)  # and at the fastest
+    assert device.angular_speed == pytest.approx(0.4)
+
+
 def test_spacemouse_axes_and_buttons():
     np.testing.assert_allclose(axes_to_twist(np.full(6, 0.05)), np.zeros(6))  # dead band
     twist = axes_to_twist([1, -1, 0, 0, 0, 2], linear_speed=0.02, angular_speed=0.1)

@@ -71,7 +71,7 @@ def _teleop(args: argparse.Namespace) -> int:
         from insertion_envs.demos.keyboard import KeyboardDevice
 
         device = KeyboardDevice()
-    env = gym.make(args.env)
+    env = gym.make(args.env, max_episode_steps=args.max_episode_steps)
     recorder = DemoRecorder(env, args.out) if args.out else None
     session = run_viewer_session(RecordingSession(env, recorder, seed=args.seed), device)
     print(f"\n{session.feedback()}")
@@ -115,6 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
     teleop.add_argument("--out", type=Path, help="dataset folder to record into")
     teleop.add_argument("--device", choices=("keyboard", "spacemouse"), default="keyboard")
     teleop.add_argument("--seed", type=int, default=0)
+    teleop.add_argument(
+        "--max-episode-steps",
+        type=int,
+        help="time limit in 0.2 s steps (default: the env's 40 = 8 s; a first-time keyboard "
+        "user may want more)",
+    )
     teleop.set_defaults(func=_teleop)
     return parser
 

@@ -112,7 +112,8 @@ class RecordingSession:
 def run_viewer_session(session: RecordingSession, device, max_episodes: int | None = None):
     """Drive ``session`` from ``device`` in the MuJoCo passive viewer until it is closed.
 
-    ``device`` provides ``key_callback(keycode)`` (or None), ``poll() -> (twist, commands)``.
+    ``device`` provides ``key_callback(keycode)`` (or None), ``poll() -> (twist, commands)``,
+    ``help()``, and optionally ``status()`` (shown after the session's feedback line).
     """
     import time
 
@@ -131,7 +132,9 @@ def run_viewer_session(session: RecordingSession, device, max_episodes: int | No
                 session.command(name)
             session.step(twist)
             viewer.sync()
-            print("\r" + session.feedback().ljust(110), end="", flush=True)
+            status = device.status() if hasattr(device, "status") else ""
+            line = f"{session.feedback()} | {status}" if status else session.feedback()
+            print("\r" + line.ljust(130), end="", flush=True)
             if max_episodes is not None and sum(session.saved.values()) >= max_episodes:
                 return session
             time.sleep(max(0.0, env.dt - (time.monotonic() - tick)))

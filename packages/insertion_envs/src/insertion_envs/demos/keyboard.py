@@ -8,6 +8,10 @@ world axes):
     W / S  +x / -x      A / D  +y / -y      R / F  +z / -z   (linear, ``linear_speed``)
     I / K  roll +/-     J / L  pitch +/-    U / O  yaw +/-   (angular, ``angular_speed``)
 
+Speed: MINUS halves, EQUAL doubles both speeds (linear 1 mm/s to 4 cm/s). At the default 1 cm/s
+a single press moves the tip 2-4 mm, more than the peg's ~1.2 mm of tolerance (chamfer plus
+clearance): approach fast, then slow down to 2.5 mm/s or less to line the plug up.
+
 Commands: SPACE start, ENTER stop and save, BACKSPACE discard, Q quit.
 """
 
@@ -21,8 +25,11 @@ MOTION_KEYS: dict[str, tuple[int, float]] = {
     "I": (3, 1.0), "K": (3, -1.0), "J": (4, 1.0), "L": (4, -1.0), "U": (5, 1.0), "O": (5, -1.0),
 }  # fmt: skip
 COMMAND_KEYS = {"SPACE": "start", "ENTER": "stop", "BACKSPACE": "discard", "Q": "quit"}
+#: Key -> factor on both speeds.
+SPEED_KEYS = {"MINUS": 0.5, "EQUAL": 2.0}
+LINEAR_SPEED_RANGE = (0.001, 0.04)  # m/s
 #: GLFW key codes of the named keys (letters are their ASCII upper case codes).
-GLFW_CODES = {"SPACE": 32, "ENTER": 257, "BACKSPACE": 259}
+GLFW_CODES = {"SPACE": 32, "ENTER": 257, "BACKSPACE": 259, "MINUS": 45, "EQUAL": 61}
 
 
 def key_name(keycode: int) -> str | None:
@@ -66,6 +73,18 @@ class KeyboardDevice:
             self._held[name] = self.hold_steps
         elif name in COMMAND_KEYS:
             self._commands.append(COMMAND_KEYS[name])
+        elif name in SPEED_KEYS:
+            self.scale_speed(SPEED_KEYS[name])
+
+    def scale_speed(self, factor: float) -> None:
+        """Multiply both speeds by ``factor``, keeping the linear one in its range."""
+        low, high = LINEAR_SPEED_RANGE
+        linear = min(max(self.linear_speed * factor, low), high)
+        self.angular_speed *= linear / self.linear_speed
+        self.linear_speed = linear
+
+    def status(self) -> str:
+        return f"speed {1000 * self.linear_speed:.1f} mm/s"
 
     def poll(self) -> tuple[np.ndarray, list[str]]:
         """The twist for this step (sum of held keys) and the commands since the last poll."""
@@ -80,6 +99,6 @@ class KeyboardDevice:
     @staticmethod
     def help() -> str:
         return (
-            "keyboard teleop: W/S A/D R/F move x/y/z, I/K J/L U/O rotate; "
+            "keyboard teleop: W/S A/D R/F move x/y/z, I/K J/L U/O rotate, -/= slower/faster; "
             "SPACE start, ENTER stop+save, BACKSPACE discard, Q quit"
         )
