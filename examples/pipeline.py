@@ -132,9 +132,11 @@ def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 class RewardAudit(gym.Wrapper):
-    """Saves the wrist image of every visually rewarded step, named by the ground truth
-    (``ep0012_step017_inserted.png`` or ``..._NOT_inserted.png``): the classifiers' false
-    positives that the agent finds are then there to look at."""
+    """Saves the wrist image of every visually rewarded step, named by the ground truth and the
+    true insertion depth (``ep0012_step017_inserted_16.2mm.png`` or
+    ``..._NOT_inserted_11.8mm.png``; negative depths are above the opening): the classifiers'
+    false positives that the agent finds are then there to look at, and a plug rewarded short
+    of the success depth is told from one beside the socket."""
 
     def __init__(self, env: gym.Env, camera: gym.Env, folder: Path):
         super().__init__(env)
@@ -152,7 +154,8 @@ class RewardAudit(gym.Wrapper):
             import imageio.v3 as iio
 
             label = "inserted" if info["is_success"] else "NOT_inserted"
-            name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}.png"
+            depth = 1000.0 * float(info["insertion_depth"])
+            name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}_{depth:.1f}mm.png"
             iio.imwrite(self.folder / name, self.camera.last_image)
         return obs, reward, terminated, truncated, info
 

@@ -4,6 +4,7 @@ classifiers -> EDRIAD with the visual reward -> ground-truth evaluation -> repor
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -47,12 +48,13 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert (tiny_run / "learning_curve.png").stat().st_size > 1000
     for path in ("demos/data/metadata.json", "reward_models/config.json", "agent/metrics.csv"):
         assert (tiny_run / path).exists(), path
-    # Every visually rewarded training step left its image, named by the ground truth.
+    # Every visually rewarded training step left its image, named by the ground truth and depth.
     frames = list((tiny_run / "agent" / "rewarded_frames").glob("*.png"))
     rows = (tiny_run / "agent" / "metrics.csv").read_text().splitlines()[1:]
     rewarded = sum(float(r.split(",")[3]) for r in rows)  # charts/episode_return
     assert len(frames) == rewarded
-    assert all(f.stem.endswith(("_inserted", "_NOT_inserted")) for f in frames)
+    name = re.compile(r"ep\d{4}_step\d{3}_(NOT_)?inserted_-?\d+\.\dmm")
+    assert all(name.fullmatch(f.stem) for f in frames)
 
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
