@@ -9,8 +9,9 @@ Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.jso
 success rate over the last 500 env steps at the end of the run (the paper's metric, exploration
 noise on) as the mean over seeds with its standard error and per seed, the greedy ground-truth
 evaluation of the final and the pretrained policy, the learned policy's mean insertion time and
-the demonstrator's. Only finished trials (those with a ``result.json``) count; the seeds and env
-steps written are the ones found, never the protocol's.
+the demonstrator's, and how many training episodes the visual reward rewarded (and of those, how
+many had the plug truly in). Only finished trials (those with a ``result.json``) count; the
+seeds and env steps written are the ones found, never the protocol's.
 """
 
 from __future__ import annotations
@@ -50,10 +51,17 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
     metrics = read_metrics(trial_dir / "agent" / "metrics.csv")
     if not len(metrics["env_steps"]):
         raise ValueError(f"{trial_dir}: finished, but agent/metrics.csv has no rows")
+    rewarded = metrics["charts/episode_return"] > 0
+    inserted = metrics["charts/episode_success"] > 0
     return {
         "trial": trial_dir.name,
         "env_id": result["env_id"],
         "env_steps": int(metrics["env_steps"][-1]),
+        "training_episodes": len(rewarded),
+        # the visual reward's record over training: episodes it rewarded, and how many of
+        # those the plug was truly in (ground truth)
+        "visually_rewarded_episodes": int(rewarded.sum()),
+        "visually_rewarded_and_inserted": int((rewarded & inserted).sum()),
         "success_rate_last500": float(metrics["charts/success_rate"][-1]),
         "greedy_eval_success_rate": result["success_rate"],
         "pretrained_greedy_eval_success_rate": result["pretrained_success_rate"],
@@ -92,6 +100,10 @@ def headline(experiment_dir: Path, command: str) -> dict[str, dict[str, Any]]:
                 [r["pretrained_greedy_eval_success_rate"] for r in runs]
             ),
             "eval_episodes_per_seed": runs[0]["eval_episodes"],
+            "visually_rewarded_episodes": sum(r["visually_rewarded_episodes"] for r in runs),
+            "visually_rewarded_and_inserted": sum(
+                r["visually_rewarded_and_inserted"] for r in runs
+            ),
             "trials": [r["trial"] for r in runs],
             "date": datetime.date.today().isoformat(),
             "command": command,

@@ -16,8 +16,9 @@ import headline  # noqa: E402
 def _trial(root: Path, name: str, rates: list[float], result: dict | None) -> None:
     agent = root / "trials" / name / "agent"
     agent.mkdir(parents=True)
-    lines = ["env_steps,charts/success_rate"]
-    lines += [f"{40 * (i + 1)},{r}" for i, r in enumerate(rates)]
+    lines = ["env_steps,charts/success_rate,charts/episode_return,charts/episode_success"]
+    # every episode is visually rewarded; every other one truly inserted
+    lines += [f"{40 * (i + 1)},{r},1.0,{float(i % 2 == 0)}" for i, r in enumerate(rates)]
     (agent / "metrics.csv").write_text("\n".join(lines) + "\n")
     if result is not None:
         (root / "trials" / name / "result.json").write_text(json.dumps(result))
@@ -42,6 +43,8 @@ def test_headline_averages_finished_trials_only(tmp_path):
     assert entry["greedy_eval_success_rate"] == pytest.approx(0.6)
     assert entry["insertion_time_s"] == pytest.approx(4.0)  # the seed without insertions skipped
     assert entry["command"] == "edriad experiment x"
+    assert entry["visually_rewarded_episodes"] == 4
+    assert entry["visually_rewarded_and_inserted"] == 2
     row = headline.markdown_rows({"PegInsertRandom-v0": entry})
     assert row.startswith("| PegInsertRandom-v0 | 2 | 80 | 0.70 +- 0.10 | 0.60 / 0.30 |")
 
