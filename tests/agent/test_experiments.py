@@ -81,3 +81,4 @@ def test_experiment_resumes_after_a_kill_without_redoing_finished_trials(tmp_pat
     assert plot.wait(timeout=120) == 0
     assert (tmp_path / "plots" / "success_rate.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "reward_per_step.png").exists()
+    assert (tmp_path / "plots" / "training_diagnostics.png").stat().st_size > 1000

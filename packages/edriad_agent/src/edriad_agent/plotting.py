@@ -18,6 +18,13 @@ CURVES = {
     "charts/success_rate": "success rate (last 500 steps)",
     "charts/reward_per_step": "reward per step (last 500 steps)",
 }
+#: Panels of ``training_diagnostics.png``: what explains a curve (losses, the critic's value,
+#: the schedule), one panel each, drawn where the CSVs have the column.
+DIAGNOSTICS = (
+    "losses/critic_td", "losses/classification", "losses/progress", "losses/bc",
+    "losses/actor_critic", "values/q_mean", "schedule/demo_weight", "schedule/ac_weight",
+    "charts/episode_length",
+)  # fmt: skip
 
 
 def read_curve(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -58,8 +65,29 @@ def mean_and_stderr(curves: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarra
     return mean, stderr, count
 
 
+def _draw_variants(ax, groups: dict[str, list[Path]], key: str, legend: bool = True) -> None:
+    """Mean +- standard error of column ``key`` across each variant's seeds."""
+    for variant, paths in sorted(groups.items()):
+        curves = [read_curve(p, key) for p in paths]
+        last = max(steps[-1] for steps, _ in curves)
+        grid = np.linspace(0, last, 200)
+        mean, stderr, count = mean_and_stderr(curves, grid)
+        keep = count > 0
+        ax.plot(grid[keep], mean[keep], label=f"{variant} ({len(paths)} seeds)")
+        ax.fill_between(grid[keep], (mean - stderr)[keep], (mean + stderr)[keep], alpha=0.25)
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=8)
+
+
+def _columns(path: Path) -> list[str]:
+    with open(path, newline="") as f:
+        return next(csv.reader(f), [])
+
+
 def plot_experiment(root: str | Path, out: str | Path | None = None, title: str | None = None):
-    """Write one PNG per curve (``success_rate.png``, ``reward_per_step.png``); returns paths."""
+    """Write one PNG per curve (``success_rate.png``, ``reward_per_step.png``) and
+    ``training_diagnostics.png`` (losses, Q, schedule, episode length); returns the paths."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,22 +100,30 @@ def plot_experiment(root: str | Path, out: str | Path | None = None, title: str 
     written = []
     for key, label in CURVES.items():
         fig, ax = plt.subplots(figsize=(6, 4))
-        for variant, paths in sorted(groups.items()):
-            curves = [read_curve(p, key) for p in paths]
-            last = max(steps[-1] for steps, _ in curves)
-            grid = np.linspace(0, last, 200)
-            mean, stderr, count = mean_and_stderr(curves, grid)
-            keep = count > 0
-            ax.plot(grid[keep], mean[keep], label=f"{variant} ({len(paths)} seeds)")
-            ax.fill_between(grid[keep], (mean - stderr)[keep], (mean + stderr)[keep], alpha=0.25)
+        _draw_variants(ax, groups, key)
         ax.set(xlabel="environment steps", ylabel=label, title=title or root.name)
         if key == "charts/success_rate":
             ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
         fig.tight_layout()
         path = out / f"{key.split('/')[-1]}.png"
         fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    present = set.intersection(*(set(_columns(p)) for ps in groups.values() for p in ps))
+    panels = [key for key in DIAGNOSTICS if key in present]
+    if panels:
+        rows = (len(panels) + 2) // 3
+        fig, axes = plt.subplots(rows, 3, figsize=(12, 3 * rows), squeeze=False)
+        for i, (ax, key) in enumerate(zip(axes.flat, panels, strict=False)):
+            _draw_variants(ax, groups, key, legend=i == 0)
+            ax.set_title(key, fontsize=9)
+            ax.set_xlabel("environment steps", fontsize=8)
+        for ax in list(axes.flat)[len(panels) :]:
+            ax.set_visible(False)
+        fig.suptitle(f"{title or root.name}: training diagnostics")
+        fig.tight_layout()
+        path = out / "training_diagnostics.png"
+        fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
     return written
