@@ -181,17 +181,20 @@ def make_env(
 
     With vision the episode ends on the visual reward (the paper's behaviour), never on the
     ground truth: the env is made with ``terminate_on_success=False``, and ``info`` still
-    reports ``is_success`` for evaluation. (Ending on the ground truth would cut episodes at
-    the exact moment the plug reaches the success depth, before the classifiers see it in.)"""
+    reports ``is_success`` for evaluation; a step on which the env ends the episode (a safety
+    stop, such as ``beside_socket``) gets no reward. (Ending on the ground truth would cut
+    episodes at the exact moment the plug reaches the success depth, before the classifiers see
+    it in.)"""
     if config.vision:
         from reward_vision import VisualRewardWrapper
 
         env = gym.make(config.env_id, terminate_on_success=False, **env_kwargs)
-        if audit_dir is None:
-            return VisualRewardWrapper(env, ensemble, terminate_on_success=True)
-        camera = _LastImage(env)
-        visual = VisualRewardWrapper(camera, ensemble, terminate_on_success=True)
-        return RewardAudit(visual, camera, audit_dir)
+        camera = _LastImage(env) if audit_dir is not None else env
+        # the env now ends episodes only on safety stops: those steps are never rewarded
+        visual = VisualRewardWrapper(
+            camera, ensemble, terminate_on_success=True, env_terminates_on_failure=True
+        )
+        return visual if audit_dir is None else RewardAudit(visual, camera, audit_dir)
     return _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
 
 

@@ -214,3 +214,10 @@ def test_thousand_random_episodes_are_stable_and_never_push_through_the_housing(
     print(counts)
     assert counts["episodes"] == 1000
     assert counts["touching_steps"] > 1000, counts
+
+
+def test_lowering_the_clip_past_the_housing_ends_by_the_beside_socket_rule():
+    # Aimed 6 mm outside the housing (half width 20 mm across the holes), pushed down.
+    reward, info, _, _ = run_inserter("ClipInsertRandom-v0", 0, aim_offset=(0.026, 0.0))
+    assert info["terminated_by"] == "beside_socket" and reward == 0.0, info
+    assert not info["is_success"] and info["insertion_depth"] > 0.003

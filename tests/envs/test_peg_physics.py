@@ -94,3 +94,12 @@ def test_socket_pose_option_and_ranges():
     pans, tilts = np.array([p["pan"] for p in poses]), np.array([p["tilt"] for p in poses])
     assert np.all(np.abs(pans) <= 0.2) and np.all(np.abs(tilts) <= 0.05)
     assert pans.std() > 0.05
+
+
+def test_lowering_the_plug_past_the_socket_block_ends_by_the_beside_socket_rule():
+    # Aimed 6 mm outside the block's edge (half width 30 mm) and pushed down as if into a hole:
+    # the tip passes below the face beside the block, where the wrist image looks inserted.
+    for seed in range(2):
+        reward, info = run_inserter("PegInsertRandom-v0", seed, aim_offset=(0.036, 0.0))
+        assert info["terminated_by"] == "beside_socket" and reward == 0.0, (seed, info)
+        assert not info["is_success"] and info["insertion_depth"] > 0.003

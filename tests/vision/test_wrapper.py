@@ -77,6 +77,32 @@ def test_no_termination_option_and_env_reward_dropped():
     assert terminated  # the env's own termination is kept
 
 
+class SafetyStop(gym.Wrapper):
+    """Ends every episode at its first step, as an insertion env's safety stop does."""
+
+    def step(self, action):
+        obs, reward, _, truncated, info = self.env.step(action)
+        return obs, reward, True, truncated, info
+
+
+def test_safety_stop_is_never_rewarded_when_the_env_ends_only_on_failure():
+    looks_inserted = constant_ensemble(3, 3)
+    env = VisualRewardWrapper(SafetyStop(SquareSocketEnv()), looks_inserted)
+    env.reset(seed=0)
+    _, r, terminated, _, _ = env.step(np.zeros(2, np.float32))
+    assert r == 1.0 and terminated  # default: the image decides
+    env = VisualRewardWrapper(
+        SafetyStop(SquareSocketEnv()), looks_inserted, env_terminates_on_failure=True
+    )
+    env.reset(seed=0)
+    _, r, terminated, _, _ = env.step(np.zeros(2, np.float32))
+    assert r == 0.0 and terminated
+    env = VisualRewardWrapper(SquareSocketEnv(), looks_inserted, env_terminates_on_failure=True)
+    env.reset(seed=0)
+    _, r, terminated, _, _ = env.step(np.zeros(2, np.float32))
+    assert r == 1.0 and terminated  # no stop by the env: rewarded, ended by the visual reward
+
+
 def test_info_passes_through_untouched():
     class Recording(gym.Wrapper):
         def step(self, action):

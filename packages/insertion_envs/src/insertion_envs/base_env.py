@@ -30,6 +30,9 @@ MAX_JOINT_VELOCITY = 0.1  # rad/s, the paper's action bound
 CONTROL_DT = 0.2  # s, the agent acts at 5 Hz
 #: Plug tip at the start: this far above the nominal socket opening, plug axis vertical.
 START_HEIGHT = 0.05
+#: A tip this far (m) below the socket's face outside its footprint has gone down past the
+#: socket's edge (inside the footprint only the hole lets it below the face): a safety stop.
+BELOW_FACE_MARGIN = 0.003
 #: Orientation of the flange at the start (columns: its axes in the world): pointing down.
 START_ORIENTATION = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 #: A configuration in the elbow-up family from which the start pose is solved.
@@ -144,6 +147,9 @@ class InsertionEnv(gym.Env, EzPickle):
     def _insertion_state(self) -> dict[str, Any]:
         """Ground truth of the insertion: at least ``is_success`` and ``insertion_depth``."""
         raise NotImplementedError
+
+    #: Half extents (m) of the socket's face along the opening frame's x and y: its footprint.
+    socket_face_half_extent: tuple[float, float] = (0.03, 0.03)
 
     # Gymnasium API ----------------------------------------------------------------------------
 
@@ -300,7 +306,18 @@ class InsertionEnv(gym.Env, EzPickle):
             return "workspace"
         if _angle_from_down(flange[:, 2]) > self.max_tilt:
             return "orientation"
+        if self._beside_socket(tip):
+            return "beside_socket"
         return None
+
+    def _beside_socket(self, tip: np.ndarray) -> bool:
+        """Tip below the socket's face outside its footprint: lowered past the socket's edge,
+        where a real cell has fixtures and where the wrist image looks like an insertion."""
+        opening, frame = self.socket_frame()
+        local = frame.T @ (tip - opening)
+        half_x, half_y = self.socket_face_half_extent
+        outside = abs(local[0]) > half_x or abs(local[1]) > half_y
+        return bool(outside and local[2] < -BELOW_FACE_MARGIN)
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         d = self.data

@@ -59,7 +59,8 @@ class ClipInsertEnv(InsertionEnv):
       (``info["terminated_by"] == "success"``).
     - Termination for safety, as in the peg task: the point between the prong tips leaves the
       workspace box (``"workspace"``), the clip tilts more than ``max_tilt`` from vertical
-      (``"orientation"``), or the physics becomes unstable (``"unstable"``).
+      (``"orientation"``), that point goes more than 3 mm below the housing's face outside the
+      housing (``"beside_socket"``), or the physics becomes unstable (``"unstable"``).
     - Truncation after 40 steps (8 s), by the ``TimeLimit`` of the registered ids.
 
     ``info`` holds ``is_success``, ``inserted`` (both prongs seated), ``prongs_seated``
@@ -89,6 +90,7 @@ class ClipInsertEnv(InsertionEnv):
         plug_mount=0.24, camera=WristCamera(position=(0.09, 0.0, 0.17), look_at=0.36)
     )
     symmetric_about_axis = False
+    socket_face_half_extent = (HOUSING.half_width, HOUSING.half_length)
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

@@ -55,8 +55,9 @@ class PegInsertEnv(InsertionEnv):
       (``info["terminated_by"] == "success"``).
     - Termination for safety: the plug tip leaves the workspace box (+-8 cm sideways,
       +-10 cm in height around the nominal opening; ``"workspace"``), the plug tilts more than
-      ``max_tilt`` from vertical (``"orientation"``), or the physics becomes unstable
-      (``"unstable"``).
+      ``max_tilt`` from vertical (``"orientation"``), the tip goes more than 3 mm below the
+      socket's face outside the socket block (``"beside_socket"``: lowered past its edge), or
+      the physics becomes unstable (``"unstable"``).
     - Truncation after 40 steps (8 s), by the ``TimeLimit`` of the registered ids.
 
     ``info`` holds ``is_success``, ``inserted``, ``terminated_by``, ``socket_pose``
@@ -76,6 +77,8 @@ class PegInsertEnv(InsertionEnv):
     ## Version History
     - v0: initial release.
     """
+
+    socket_face_half_extent = (HOLE.half_width, HOLE.half_width)
 
     @classmethod
     def _add_plug(cls, spec: mujoco.MjSpec, body: mujoco.MjsBody) -> None:

@@ -57,7 +57,13 @@ def _output_space(state: spaces.Box, k: int) -> spaces.Box:
 
 
 class VisualRewardWrapper(gym.Wrapper):
-    """State ++ visual features as observation, the two-model visual reward as reward."""
+    """State ++ visual features as observation, the two-model visual reward as reward.
+
+    ``terminate_on_success`` ends the episode on a visual reward. ``env_terminates_on_failure``
+    says that the wrapped env ends episodes only on failure (the insertion envs made with
+    ``terminate_on_success=False`` end them only on a safety stop): a step on which it does
+    gets no reward, whatever the image looks like, so that an agent is never paid for the
+    state that stopped it."""
 
     def __init__(
         self,
@@ -66,8 +72,10 @@ class VisualRewardWrapper(gym.Wrapper):
         terminate_on_success: bool = True,
         state_key: str = "state",
         image_key: str = "image",
+        env_terminates_on_failure: bool = False,
     ) -> None:
         super().__init__(env)
+        self.env_terminates_on_failure = env_terminates_on_failure
         self.ensemble = _as_ensemble(model)
         self.state_key, self.image_key = state_key, image_key
         self.terminate_on_success = terminate_on_success
@@ -89,6 +97,8 @@ class VisualRewardWrapper(gym.Wrapper):
     def step(self, action):
         obs, _env_reward, terminated, truncated, info = self.env.step(action)
         out, reward = self._visual(obs)
+        if terminated and self.env_terminates_on_failure:
+            reward = 0.0
         if self.terminate_on_success and reward > 0.0:
             terminated = True
         return out, reward, terminated, truncated, info

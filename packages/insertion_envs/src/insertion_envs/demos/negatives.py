@@ -176,7 +176,9 @@ class MissAndProbe(NegativeDemonstrator):
 
 
 class PastTheEdge(NegativeDemonstrator):
-    """Lowers the plug 4-15 mm outside the socket block's edge, 3-8 mm below its face."""
+    """Lowers the plug 4-15 mm outside the socket block's edge, 3-8 mm below its face (the
+    env's ``beside_socket`` safety stop ends most of these episodes there: the classifiers
+    still see the approach past the edge)."""
 
     name = "past_the_edge"
     #: Distance (m) of the tip outside the block's edge, and depth below the face.
