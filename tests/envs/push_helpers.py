@@ -8,18 +8,20 @@ import numpy as np
 from insertion_envs.controllers import CartesianController
 
 
-def push_into_socket_face(env_id: str, compliance: float, steps: int = 12) -> np.ndarray:
-    """The held part 1 cm beside the opening, just above the socket's face, then a push at
-    full joint speed towards a point 3 cm below the face. Returns each step's peak contact
-    force (N)."""
+def push_into_socket_face(
+    env_id: str, compliance: float, steps: int = 12, beside: tuple[float, float] = (0.01, 0.0)
+) -> np.ndarray:
+    """The held part at ``beside`` (m, socket frame x, y) from the opening, just above the
+    socket's face, then a push at full joint speed towards a point 3 cm below the face. Returns
+    each step's peak contact force (N)."""
     env = gym.make(env_id, use_camera=False, compliance=compliance).unwrapped
     env.reset(seed=0)
     controller = CartesianController(env)
     opening, frame = env.socket_frame()
-    beside = opening + frame @ np.array([0.01, 0.0, 0.003])
+    start = opening + frame @ np.array([*beside, 0.003])
     for _ in range(15):
-        env.step(controller.action(beside, env.plug_tip()[1]))
-    below = beside - 0.03 * frame[:, 2]
+        env.step(controller.action(start, env.plug_tip()[1]))
+    below = start - 0.03 * frame[:, 2]
     forces = []
     for _ in range(steps):
         action = controller.action(below, env.plug_tip()[1])

@@ -87,8 +87,11 @@ def test_prong_flexion_never_shows_in_the_state():
 
 
 def test_admittance_bounds_contact_force_when_pushing_into_the_housing():
-    compliant = push_into_socket_face("ClipInsertFixed-v0", compliance=0.05)
-    stiff = push_into_socket_face("ClipInsertFixed-v0", compliance=0.0)
+    # 8 mm along the prong line: the prongs land on the face beside their holes, and the clip,
+    # pushed at full speed, has the housing's whole width to slide on (from 1 cm along x it
+    # slid past the housing's edge: a beside_socket stop).
+    compliant = push_into_socket_face("ClipInsertFixed-v0", compliance=0.05, beside=(0.0, 0.008))
+    stiff = push_into_socket_face("ClipInsertFixed-v0", compliance=0.0, beside=(0.0, 0.008))
     assert compliant[0] > 1.0, "the clip never touched the housing"
     assert compliant[4:].max() < 10.0
     # Without the admittance layer the servo winds up: the force grows to tens of newtons and
