@@ -148,8 +148,9 @@ class InsertionEnv(gym.Env, EzPickle):
         """Ground truth of the insertion: at least ``is_success`` and ``insertion_depth``."""
         raise NotImplementedError
 
-    #: Half extents (m) of the socket's face along the opening frame's x and y: its footprint.
-    socket_face_half_extent: tuple[float, float] = (0.03, 0.03)
+    #: Half extents (m) of the socket's face along the opening frame's x and y: its footprint
+    #: (set by each task, for the ``beside_socket`` safety stop).
+    socket_face_half_extent: tuple[float, float]
 
     # Gymnasium API ----------------------------------------------------------------------------
 
