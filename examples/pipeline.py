@@ -344,12 +344,10 @@ def _trained_steps(paths: RunPaths) -> int:
 
 
 def read_metrics(path: Path) -> dict[str, np.ndarray]:
-    import csv
+    """A metrics.csv's columns; ``{"env_steps": []}`` while it has no rows."""
+    from edriad_agent.plotting import read_columns
 
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    keys = rows[0].keys() if rows else []
-    return {k: np.array([float(r[k]) for r in rows]) for k in keys} if rows else {"env_steps": []}
+    return read_columns(path) or {"env_steps": []}
 
 
 def run_pipeline(

@@ -27,15 +27,20 @@ DIAGNOSTICS = (
 )  # fmt: skip
 
 
-def read_curve(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
+def read_columns(path: Path) -> dict[str, np.ndarray]:
+    """Every column of a metrics.csv, as float arrays."""
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
-    if not rows or key not in rows[0]:
+    keys = rows[0].keys() if rows else []
+    return {k: np.array([float(r[k]) for r in rows]) for k in keys}
+
+
+def read_curve(path: Path, key: str, columns: dict[str, np.ndarray] | None = None):
+    """(env steps, values of ``key``) of a metrics.csv (or of its ``columns``, already read)."""
+    columns = read_columns(path) if columns is None else columns
+    if key not in columns:
         raise ValueError(f"{path} has no column {key!r}")
-    return (
-        np.array([float(r["env_steps"]) for r in rows]),
-        np.array([float(r[key]) for r in rows]),
-    )
+    return columns["env_steps"], columns[key]
 
 
 def trial_curves(root: Path) -> dict[str, list[Path]]:
@@ -65,10 +70,11 @@ def mean_and_stderr(curves: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarra
     return mean, stderr, count
 
 
-def _draw_variants(ax, groups: dict[str, list[Path]], key: str, legend: bool = True) -> None:
-    """Mean +- standard error of column ``key`` across each variant's seeds."""
+def _draw_variants(ax, groups, tables, key: str, legend: bool = True) -> None:
+    """Mean +- standard error of column ``key`` across each variant's seeds (``tables``: each
+    metrics.csv's columns, read once)."""
     for variant, paths in sorted(groups.items()):
-        curves = [read_curve(p, key) for p in paths]
+        curves = [read_curve(p, key, tables[p]) for p in paths]
         last = max(steps[-1] for steps, _ in curves)
         grid = np.linspace(0, last, 200)
         mean, stderr, count = mean_and_stderr(curves, grid)
@@ -78,11 +84,6 @@ def _draw_variants(ax, groups: dict[str, list[Path]], key: str, legend: bool = T
     ax.grid(alpha=0.3)
     if legend:
         ax.legend(fontsize=8)
-
-
-def _columns(path: Path) -> list[str]:
-    with open(path, newline="") as f:
-        return next(csv.reader(f), [])
 
 
 def plot_experiment(root: str | Path, out: str | Path | None = None, title: str | None = None):
@@ -97,10 +98,11 @@ def plot_experiment(root: str | Path, out: str | Path | None = None, title: str 
     out = Path(out) if out is not None else root
     out.mkdir(parents=True, exist_ok=True)
     groups = trial_curves(root)
+    tables = {p: read_columns(p) for paths in groups.values() for p in paths}
     written = []
     for key, label in CURVES.items():
         fig, ax = plt.subplots(figsize=(6, 4))
-        _draw_variants(ax, groups, key)
+        _draw_variants(ax, groups, tables, key)
         ax.set(xlabel="environment steps", ylabel=label, title=title or root.name)
         if key == "charts/success_rate":
             ax.set_ylim(-0.02, 1.02)
@@ -109,13 +111,13 @@ def plot_experiment(root: str | Path, out: str | Path | None = None, title: str 
         fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
-    present = set.intersection(*(set(_columns(p)) for ps in groups.values() for p in ps))
+    present = set.intersection(*(set(columns) for columns in tables.values()))
     panels = [key for key in DIAGNOSTICS if key in present]
     if panels:
         rows = (len(panels) + 2) // 3
         fig, axes = plt.subplots(rows, 3, figsize=(12, 3 * rows), squeeze=False)
         for i, (ax, key) in enumerate(zip(axes.flat, panels, strict=False)):
-            _draw_variants(ax, groups, key, legend=i == 0)
+            _draw_variants(ax, groups, tables, key, legend=i == 0)
             ax.set_title(key, fontsize=9)
             ax.set_xlabel("environment steps", fontsize=8)
         for ax in list(axes.flat)[len(panels) :]:
