@@ -187,3 +187,41 @@ def test_demo_progress_contract():
     assert rb.field("expert").sum() == len(rb) == pos.length + neg.length
     assert rb.field("positive").sum() == pos.length
     np.testing.assert_allclose(rb.field("progress")[:t], pos.chi())
+
+
+@pytest.mark.parametrize("bootstrap", [True, False])
+def test_truncated_steps_bootstrap_unless_switched_off(bootstrap):
+    """The point task's negative demos and timed-out episodes end by truncation: stored as
+    non-terminal (Gymnasium semantics) unless ``bootstrap_truncated=False``."""
+    demos = scripted_demos(1, 2)
+    config = cfg(
+        total_env_steps=30, pretrain_updates=0, bootstrap_truncated=bootstrap, noise="none"
+    )
+    trainer = Trainer(make_env(), config, demos)
+    n_demo = trainer.num_demo_transitions
+    truncated_demo_steps = sum(int(d.truncations.sum()) for d in demos)
+    terminal_demo_steps = sum(int(d.terminations.sum()) for d in demos)
+    assert truncated_demo_steps == 2 and terminal_demo_steps == 1
+    terminal = trainer.replay.field("terminated")
+    expected = terminal_demo_steps + (0 if bootstrap else truncated_demo_steps)
+    assert terminal[:n_demo].sum() == expected
+    # an agent that stands still times out on the point task: its last step is truncated
+    with torch.no_grad():
+        for p in trainer.learner.actor.layers[-1].parameters():
+            p.zero_()
+    row = trainer.run_episode()
+    assert row["charts/episode_length"] == 30 and row["charts/episode_success"] == 0
+    terminal = trainer.replay.field("terminated")
+    assert len(terminal) == n_demo + 30
+    assert terminal[n_demo:].sum() == terminal[-1] == (0 if bootstrap else 1)
+
+
+def test_episode_row_compares_q_with_the_return():
+    config = cfg(total_env_steps=60, pretrain_updates=50)
+    trainer = Trainer(make_env(), config, scripted_demos(4, 0))
+    trainer.pretrain()
+    row = trainer.run_episode()
+    assert 0.0 <= row["values/q_episode_start"] <= 1.0
+    gamma = config.discount
+    expected = gamma ** (row["charts/episode_length"] - 1) * row["charts/episode_return"]
+    assert row["charts/discounted_return"] == pytest.approx(expected)  # reward only at the end

@@ -87,6 +87,12 @@ class EDRIADConfig:
     """Learning updates per environment step, run after each episode ends."""
     target_update_period: int = 10
     """Target actor and critic are copied from the online networks every this many updates."""
+    bootstrap_truncated: bool = True
+    """Gymnasium semantics (default): a truncated step (a time limit) still bootstraps the TD
+    target from the next observation. False: a truncated step ends the return like a terminal
+    one, so running out of time is worth 0; a pessimistic anchor for sparse-reward tasks where an
+    episode that times out has failed (the paper does not say which it used). Applies to the
+    demonstrations' truncated steps too."""
 
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"

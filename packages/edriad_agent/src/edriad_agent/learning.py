@@ -203,6 +203,15 @@ class Learner:
             if p.grad is not view:
                 p.grad = view
 
+    @torch.no_grad()
+    def q_value(self, obs: Tensor, action: Tensor) -> Tensor:
+        """The critic's expected return of (raw observation, agent-unit action) pairs, (B,)."""
+        out = self.critic(self.normalize(obs.float()), action.float())
+        value = out.value.float()
+        if self.config.distributional:
+            return losses.expected_q(value, self.atoms)
+        return value[:, 0]
+
     def update_targets(self) -> None:
         with torch.no_grad():
             self._target_actor_flat.copy_(self._actor_flat)

@@ -5,6 +5,9 @@
   ``info["is_success"]`` is true; envs without that key fall back to ``reward > 0``.
 - ``charts/reward_per_step``: mean reward over the last 500 environment steps.
 - ``charts/episode_return``, ``charts/episode_length``, ``charts/episode_success``.
+- ``charts/discounted_return`` (sum_t gamma^t r_t of the episode) beside
+  ``values/q_episode_start``, the critic's Q(s_0, a_0) when the agent took its first action: the
+  gap between them is the critic's overestimation on the agent's own episodes.
 - ``losses/*`` and ``values/q_mean``: means over the learning updates after the episode
   (names in :data:`edriad_agent.learning.METRIC_NAMES`); ``schedule/demo_weight``,
   ``schedule/ac_weight``.
@@ -30,6 +33,8 @@ EPISODE_FIELDS = (
     "charts/episode_success",
     "charts/success_rate",
     "charts/reward_per_step",
+    "charts/discounted_return",
+    "values/q_episode_start",
     "schedule/demo_weight",
     "schedule/ac_weight",
     *METRIC_NAMES,
@@ -102,7 +107,8 @@ class MetricsLogger:
             kept = [r for r in csv.DictReader(f) if int(float(r["episode"])) <= episodes]
         tmp = path.with_suffix(".csv.tmp")
         with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=EPISODE_FIELDS)
+            # rows of a run logged before a column existed get NaN there, not an empty field
+            w = csv.DictWriter(f, fieldnames=EPISODE_FIELDS, restval="nan", extrasaction="ignore")
             w.writeheader()
             w.writerows(kept)
         os.replace(tmp, path)

@@ -22,8 +22,8 @@ CURVES = {
 #: the schedule), one panel each, drawn where the CSVs have the column.
 DIAGNOSTICS = (
     "losses/critic_td", "losses/classification", "losses/progress", "losses/bc",
-    "losses/actor_critic", "values/q_mean", "schedule/demo_weight", "schedule/ac_weight",
-    "charts/episode_length",
+    "losses/actor_critic", "values/q_mean", "values/q_episode_start", "charts/discounted_return",
+    "schedule/demo_weight", "schedule/ac_weight", "charts/episode_length",
 )  # fmt: skip
 
 

@@ -11,7 +11,12 @@
         log metrics; checkpoint every ``checkpoint_every_episodes`` episodes
 
 Gymnasium semantics: ``terminated`` ends the return (no bootstrap); ``truncated`` (e.g. a
-TimeLimit) ends the episode but the TD target still bootstraps from the next observation.
+TimeLimit) ends the episode but the TD target still bootstraps from the next observation, unless
+``bootstrap_truncated=False`` (then a truncated step ends the return too).
+
+Each episode's row also compares the critic's belief with what happened: ``values/q_episode_start``
+is Q(s_0, a_0) as the agent acted, ``charts/discounted_return`` the return it then got
+(sum_t gamma^t r_t); a persistent gap between the two is the critic's overestimation.
 """
 
 from __future__ import annotations
@@ -146,8 +151,9 @@ class Trainer:
         )
         for d in demos:
             actions = np.clip(scaler.to_agent(d.actions), -1.0, 1.0)
+            ends = d.terminations if c.bootstrap_truncated else d.terminations | d.truncations
             self.replay.add_batch(
-                d.observations[:-1], actions, d.rewards, d.observations[1:], d.terminations,
+                d.observations[:-1], actions, d.rewards, d.observations[1:], ends,
                 expert=1.0, positive=float(d.positive), progress=d.chi(),
             )  # fmt: skip
         self.num_demo_transitions = len(self.replay)
@@ -234,17 +240,25 @@ class Trainer:
             obs, info = env.reset()
         obs = check_obs(obs, "env.reset")
         self.noise.reset()
-        ep_return, length, success = 0.0, 0, False
+        ep_return, discounted, length, success = 0.0, 0.0, 0, False
         while True:
             action = self.policy.agent_action(obs) + self.noise.sample(self.rng)
             action = np.clip(action, -1.0, 1.0)
+            if length == 0:
+                q_start = float(
+                    self.learner.q_value(
+                        torch.from_numpy(obs[None]), torch.from_numpy(action[None])
+                    )[0]
+                )
             env_action = self.scaler.to_env(action).astype(env.action_space.dtype)
             next_obs, reward, terminated, truncated, info = env.step(
                 env_action.reshape(env.action_space.shape)
             )
             next_obs = check_obs(next_obs, "env.step")
             reward = float(reward)
-            self.replay.add(obs, action, reward, next_obs, bool(terminated))
+            ends = terminated or (truncated and not c.bootstrap_truncated)
+            self.replay.add(obs, action, reward, next_obs, bool(ends))
+            discounted += c.discount**length * reward
             self.env_steps += 1
             length += 1
             ep_return += reward
@@ -266,6 +280,8 @@ class Trainer:
             "charts/episode_success": float(success),
             "charts/success_rate": self.tracker.success_rate,
             "charts/reward_per_step": self.tracker.reward_per_step,
+            "charts/discounted_return": discounted,
+            "values/q_episode_start": q_start,
             "schedule/demo_weight": w_demo,
             "schedule/ac_weight": w_ac,
         }
