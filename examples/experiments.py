@@ -158,6 +158,20 @@ EXPERIMENTS = {
         ),  # fmt: skip
         "Question 4: pretraining updates with and without the stabilising losses.",
     ),
+    "peg_time_limit": Experiment(
+        insertion_trial,
+        _grid(
+            edriad={"env_id": "PegInsertRandom-v0", "env_steps": 4000},
+            time_limit_terminal={
+                "env_id": "PegInsertRandom-v0",
+                "env_steps": 4000,
+                "agent_overrides": {"bootstrap_truncated": False},
+            },
+        ),
+        "Diagnosis of the collapse after the demonstration losses decay (by ~2000 steps in the "
+        "headline run): the time limit bootstraps (Gymnasium) or ends the return (worth 0). "
+        "4000 steps: the schedule depends on S only, so these are the protocol's first 4000.",
+    ),
     "clip_long": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),
