@@ -1,0 +1,69 @@
+"""examples/training_blocks.py: per-block counts of a run's episodes from its metrics.csv."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+sys.path.insert(0, str(EXAMPLES))
+
+import training_blocks  # noqa: E402
+
+COLUMNS = (
+    "env_steps,charts/episode_length,charts/episode_return,charts/episode_success,"
+    "charts/discounted_return,values/q_episode_start"
+)
+
+
+def _write(path: Path, episodes: list[tuple[int, float, float, float]]) -> None:
+    """episodes: (length, visual reward, inserted, Q(s0, a0)); env steps accumulate."""
+    lines, steps = [COLUMNS], 0
+    for length, reward, inserted, q in episodes:
+        steps += length
+        lines.append(f"{steps},{length},{reward},{inserted},{0.95 ** (length - 1) * reward},{q}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_blocks_count_rewards_insertions_and_stops(tmp_path):
+    csv = tmp_path / "run" / "agent" / "metrics.csv"
+    _write(
+        csv,
+        [
+            (40, 0.0, 0.0, 0.5),  # timed out
+            (30, 1.0, 1.0, 0.7),  # rewarded, truly inserted
+            (20, 1.0, 0.0, 0.6),  # rewarded, not inserted (a false positive)
+            (10, 0.0, 0.0, 0.4),  # safety stop -> block 0-100 ends at step 100
+            (15, 0.0, 0.0, 0.3),  # safety stop in block 100-200
+            (25, 0.0, 0.0, 0.2),  # cut by the step budget: not a stop
+        ],
+    )
+    rows = training_blocks.blocks(
+        training_blocks.read_metrics(training_blocks.metrics_file(tmp_path / "run")), 100, 40
+    )
+    first, second = rows
+    assert (first["episodes"], first["inserted"], first["rewarded"]) == (4, 1, 2)
+    assert (first["rewarded_and_inserted"], first["safety_stops"]) == (1, 1)
+    assert first["q_start"] == pytest.approx(0.55)
+    assert first["discounted_return"] == pytest.approx((0.95**29 + 0.95**19) / 4)
+    assert (second["episodes"], second["safety_stops"]) == (2, 1)
+    out = subprocess.run(
+        [sys.executable, str(EXAMPLES / "training_blocks.py"), str(csv), "--block", "100"],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    assert "| 0-100 | 4 | 1 | 2 | 1 | 1 | 0.55 |" in out
+
+
+def test_runs_without_the_q_columns_say_not_logged(tmp_path):
+    csv = tmp_path / "metrics.csv"
+    csv.write_text(
+        "env_steps,charts/episode_length,charts/episode_return,charts/episode_success\n40,40,0,0\n"
+    )
+    rows = training_blocks.blocks(training_blocks.read_metrics(csv), 1000, 40)
+    assert "not logged" in training_blocks.markdown(rows)
+    with pytest.raises(FileNotFoundError, match="no metrics.csv"):
+        training_blocks.metrics_file(tmp_path / "missing")
