@@ -29,7 +29,7 @@ import torch
 import torch.nn.functional as F
 
 from edriad_agent import Learner, ReplayBuffer, paper
-from edriad_agent.learning import set_torch_threads
+from edriad_agent.runtime import set_torch_threads
 
 OBS_DIM, ACT_DIM, ENV_STEPS = 32, 7, 1000
 RESULT = Path(__file__).resolve().parent / "results" / "learner_speed.json"

@@ -195,3 +195,81 @@ def test_update_survives_callers_zero_grad_set_to_none():
         naive.update(batch, 1000)
     for p, q in zip(learner.critic.parameters(), naive.critic.parameters(), strict=True):
         torch.testing.assert_close(p, q, atol=2e-5, rtol=1e-4)
+
+
+# --- clipped double Q (not in the paper) ------------------------------------------------------
+
+
+def test_clipped_double_q_targets_the_lower_critic_and_trains_both():
+    from edriad_agent.losses import categorical_projection, distributional_td_loss, expected_q
+
+    learner = make_learner(clipped_double_q=True)
+    batch = make_replay().sample(64, np.random.default_rng(2))
+    with torch.no_grad():  # make the second target critic pessimistic on every transition
+        learner.target_critic2.layers[-1].bias[: learner.critic.value_dim] -= (
+            3
+            * torch.arange(learner.critic.value_dim, dtype=torch.float32)
+            / learner.critic.value_dim
+        )
+    next_obs = learner.normalize(batch.next_obs)
+    with torch.no_grad():
+        a = learner.target_actor(next_obs)
+        z1 = learner.target_critic(next_obs, a).value
+        z2 = learner.target_critic2(next_obs, a).value
+    assert (expected_q(z2, learner.atoms) < expected_q(z1, learner.atoms)).all()
+    target = categorical_projection(
+        torch.softmax(z2, -1), batch.reward, 0.95 * (1 - batch.terminated), learner.atoms
+    )
+    _, vec = learner.compute_losses(batch, env_steps=300)
+    expected_td = distributional_td_loss(
+        learner.critic(learner.normalize(batch.obs), batch.action).value, target
+    )
+    torch.testing.assert_close(vec[0], expected_td.detach())
+    critic2_before = [p.clone() for p in learner.critic2.parameters()]
+    actor_before = [p.clone() for p in learner.actor.parameters()]
+    learner.update(batch, env_steps=300)
+    assert all(
+        not torch.equal(a, b)
+        for a, b in zip(critic2_before, learner.critic2.parameters(), strict=True)
+    )
+    assert any(
+        not torch.equal(a, b) for a, b in zip(actor_before, learner.actor.parameters(), strict=True)
+    )
+
+
+def test_clipped_double_q_second_critic_gets_no_actor_loss_and_is_checkpointed():
+    """The second critic's gradient is its own TD and head losses only (L_AC goes through the
+    first critic); its weights, target and optimiser survive a state_dict round trip."""
+    learner = make_learner(clipped_double_q=True)
+    batch = make_replay().sample(64, np.random.default_rng(3))
+    s = 600
+    learner.compute_gradients(batch, env_steps=s)
+    got = [p.grad.clone() for p in learner.critic2.parameters()]
+    w_demo = learner.weights(s)[0]
+    alone = learner._second_critic_loss(
+        batch, learner.normalize(batch.obs), _target(learner, batch), w_demo
+    )
+    expected = torch.autograd.grad(alone, list(learner.critic2.parameters()))
+    for a, b in zip(got, expected, strict=True):
+        torch.testing.assert_close(a, b)
+    learner.update(batch, env_steps=s)
+    other = make_learner(clipped_double_q=True)
+    other.load_state_dict(learner.state_dict())
+    for a, b in zip(learner.critic2.parameters(), other.critic2.parameters(), strict=True):
+        torch.testing.assert_close(a, b)
+    assert other.critic2_opt.state_dict()["state"]
+
+
+def _target(learner, batch):
+    from edriad_agent.losses import categorical_projection, expected_q
+
+    next_obs = learner.normalize(batch.next_obs)
+    with torch.no_grad():
+        a = learner.target_actor(next_obs)
+        z1 = learner.target_critic(next_obs, a).value
+        z2 = learner.target_critic2(next_obs, a).value
+        lower = expected_q(z1, learner.atoms) <= expected_q(z2, learner.atoms)
+        z = torch.where(lower[:, None], z1, z2)
+        return categorical_projection(
+            torch.softmax(z, -1), batch.reward, 0.95 * (1 - batch.terminated), learner.atoms
+        )

@@ -2,7 +2,7 @@
 
 import torch
 
-from edriad_agent.learning import set_torch_threads
+from edriad_agent.runtime import set_torch_threads
 
 
 def test_zero_threads_follows_omp_num_threads(monkeypatch):

@@ -32,6 +32,30 @@ def test_demos_beat_no_demos_on_sparse_task(precision):
     assert evaluate(with_demos.policy, make_env(), episodes=10).success_rate >= 0.7
 
 
+def test_clipped_double_q_still_learns_from_demos_and_resumes(tmp_path):
+    """The clipped double Q option solves the sparse point task from demos as the paper's
+    agent does, and its second critic survives a checkpoint (resume equals no interruption)."""
+    config = cfg(total_env_steps=1000, clipped_double_q=True)
+    trainer = Trainer(make_env(), config, scripted_demos())
+    assert trainer.train().success_rate >= 0.8
+    short = config.replace(total_env_steps=120, checkpoint_every_episodes=2, pretrain_updates=20)
+    full = Trainer(make_env(), short, scripted_demos(3, 1), tmp_path / "full")
+    full.train()
+
+    def kill_after_3(trainer, row):
+        if trainer.episodes == 3:
+            raise Killed
+
+    killed = Trainer(make_env(), short, scripted_demos(3, 1), tmp_path / "killed")
+    with pytest.raises(Killed):
+        killed.train(on_episode_end=kill_after_3)
+    resumed = Trainer(make_env(), short, None, tmp_path / "killed", resume=True)
+    resumed.train()
+    for a, b in zip(full.learner.critic2.parameters(), resumed.learner.critic2.parameters(),
+                    strict=True):  # fmt: skip
+        torch.testing.assert_close(a, b, atol=0, rtol=0)
+
+
 def _weights(trainer: Trainer) -> list[torch.Tensor]:
     return [p.detach().clone() for p in trainer.learner.actor.parameters()] + [
         p.detach().clone() for p in trainer.learner.critic.parameters()

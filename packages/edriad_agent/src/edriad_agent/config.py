@@ -94,6 +94,13 @@ class EDRIADConfig:
     episode that times out has failed (the paper does not say which it used). Applies to the
     demonstrations' truncated steps too."""
 
+    clipped_double_q: bool = False
+    """Not in the paper: TD3's clipped double Q (Fujimoto et al. 2018). Two critics, each trained
+    on the TD target of whichever target critic expects the lower value for that transition
+    (both also get the head losses); the actor follows the first. Counters the overestimation
+    that builds up when the actor climbs the critic's errors; costs a second critic per update
+    (and the autograd path instead of ``fused.py``)."""
+
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"
     """Exploration noise added to the actor's action while training: ``gaussian`` (i.i.d. per

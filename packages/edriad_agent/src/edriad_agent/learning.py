@@ -14,13 +14,15 @@ backpropagated together in one backward pass, and fused Adam steps both networks
 with the distributional critic the update uses the hand-written backward of ``fused.py`` (same
 gradients, no autograd bookkeeping); ``fused_update=False`` keeps autograd throughout. Targets are
 copied from the online networks every ``target_update_period`` updates.
+
+With ``clipped_double_q`` (not in the paper) a second critic and its target join: per transition
+the target distribution is that of the target critic with the lower expected value, both critics
+fit it (TD and head losses summed), and L_AC uses the first critic.
 """
 
 from __future__ import annotations
 
 import copy
-import ctypes
-import os
 from contextlib import nullcontext
 
 import torch
@@ -32,6 +34,7 @@ from edriad_agent.config import EDRIADConfig
 from edriad_agent.fused import fused_update_gradients
 from edriad_agent.networks import Actor, Critic
 from edriad_agent.replay import Batch
+from edriad_agent.runtime import tune_cpu_allocator
 from edriad_agent.schedule import ac_weight, demo_weight
 
 #: Names of the values in the vector returned by :meth:`Learner.update` (metric names).
@@ -45,48 +48,6 @@ METRIC_NAMES = (
     "losses/actor_total",
     "values/q_mean",
 )
-
-
-def set_torch_threads(n: int) -> int:
-    """Set torch's intra-op threads; returns the number.
-
-    0 means ``OMP_NUM_THREADS`` when it is set (Ray sets it to a trial's reserved CPUs, so two
-    trials sharing two cores do not each start two spinning threads), else the cores this process
-    may use."""
-    if n <= 0 and os.environ.get("OMP_NUM_THREADS", "").isdigit():
-        n = int(os.environ["OMP_NUM_THREADS"])
-    if n <= 0:
-        try:
-            n = len(os.sched_getaffinity(0))
-        except AttributeError:  # pragma: no cover - non-Linux
-            n = os.cpu_count() or 1
-    if torch.get_num_threads() != n:
-        torch.set_num_threads(n)
-    return n
-
-
-_ALLOCATOR_TUNED = False
-
-
-def tune_cpu_allocator() -> bool:
-    """Keep large freed blocks in glibc's heap (mmap threshold 256 MiB, no trimming below 1 GiB).
-
-    By default glibc serves blocks over ~128 KiB with mmap and unmaps them on free, so every
-    learning update would fault in its ~20 MB of activations and gradients again. Returns whether
-    the settings were applied (only on glibc).
-    """
-    global _ALLOCATOR_TUNED
-    if _ALLOCATOR_TUNED:
-        return True
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        m_trim_threshold, m_mmap_threshold = -1, -3
-        ok = libc.mallopt(m_mmap_threshold, 256 << 20) == 1
-        ok = ok and libc.mallopt(m_trim_threshold, 1 << 30) == 1
-    except (OSError, AttributeError):
-        return False
-    _ALLOCATOR_TUNED = ok
-    return ok
 
 
 def _flatten(module: torch.nn.Module) -> tuple[torch.nn.Parameter, Tensor, list]:
@@ -162,6 +123,13 @@ class Learner:
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        # the second critic of clipped double Q: its own initial weights, target and optimiser
+        self.critic2 = self.target_critic2 = self.critic2_opt = None
+        if config.clipped_double_q:
+            self.critic2 = Critic(
+                obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional
+            )
+            self.target_critic2 = copy.deepcopy(self.critic2).requires_grad_(False)
         # each network's parameters (and gradients) are views into one flat buffer, so the
         # optimiser and the target copies are one kernel each
         self._actor_flat, self._actor_grad, actor_views = _flatten(self.actor)
@@ -171,11 +139,17 @@ class Learner:
         self._target_critic_flat, _, _ = _flatten(self.target_critic)
         self.actor_opt = _adam([self._actor_flat], config.actor_lr, config)
         self.critic_opt = _adam([self._critic_flat], config.critic_lr, config)
+        if self.critic2 is not None:
+            self._critic2_flat, self._critic2_grad, critic2_views = _flatten(self.critic2)
+            self._grad_views += critic2_views
+            self._target_critic2_flat, _, _ = _flatten(self.target_critic2)
+            self.critic2_opt = _adam([self._critic2_flat], config.critic_lr, config)
         self._fused = (
             config.fused_update
             and config.precision == "float32"
             and config.distributional
             and not config.bc_only
+            and not config.clipped_double_q
         )
         self.atoms = torch.linspace(config.v_min, config.v_max, config.num_atoms)
         offset = torch.zeros(obs_dim) if obs_offset is None else torch.as_tensor(obs_offset)
@@ -216,6 +190,8 @@ class Learner:
         with torch.no_grad():
             self._target_actor_flat.copy_(self._actor_flat)
             self._target_critic_flat.copy_(self._critic_flat)
+            if self.critic2 is not None:
+                self._target_critic2_flat.copy_(self._critic2_flat)
 
     def _autocast_ctx(self):
         if self._autocast:
@@ -244,15 +220,19 @@ class Learner:
 
             with torch.no_grad():
                 next_obs = self.normalize(batch.next_obs)
-                next_out = self.target_critic(next_obs, self.target_actor(next_obs))
+                next_action = self.target_actor(next_obs)
+                next_value = self.target_critic(next_obs, next_action).value.float()
+                if self.critic2 is not None:
+                    other = self.target_critic2(next_obs, next_action).value.float()
+                    next_value = self._lower(next_value, other)
                 discounts = c.discount * (1.0 - batch.terminated)
                 if c.distributional:
-                    next_probs = F.softmax(next_out.value.float(), dim=-1)
+                    next_probs = F.softmax(next_value, dim=-1)
                     target = losses.categorical_projection(
                         next_probs, batch.reward, discounts, self.atoms
                     )
                 else:
-                    target = batch.reward + discounts * next_out.value[:, 0].float()
+                    target = batch.reward + discounts * next_value[:, 0]
 
             use_ac = w_ac != 0.0
             if use_ac:
@@ -288,11 +268,41 @@ class Learner:
             )
             ac = losses.actor_critic_loss(q_all[n:]) if use_ac else zero
             critic_loss = td + w_demo * (cls + prog)
+            if self.critic2 is not None:
+                critic_loss = critic_loss + self._second_critic_loss(batch, obs, target, w_demo)
             actor_loss = w_ac * ac + w_demo * bc
             total = critic_loss + actor_loss
         q_mean = q_all[:n].mean()
         vec = torch.stack([td, cls, prog, bc, ac, critic_loss, actor_loss, q_mean])
         return total, vec.detach().float()
+
+    def _lower(self, value: Tensor, other: Tensor) -> Tensor:
+        """Per row, whichever of two target critic outputs has the lower expected value."""
+        if self.config.distributional:
+            first = losses.expected_q(value, self.atoms) <= losses.expected_q(other, self.atoms)
+        else:
+            first = value[:, 0] <= other[:, 0]
+        return torch.where(first[:, None], value, other)
+
+    def _second_critic_loss(self, batch: Batch, obs: Tensor, target: Tensor, w_demo: float):
+        """The second critic's TD loss on the shared target, plus its weighted head losses."""
+        c = self.config
+        out = self.critic2(obs, batch.action)
+        value = out.value.float()
+        if c.distributional:
+            loss = losses.distributional_td_loss(value, target)
+        else:
+            loss = losses.scalar_td_loss(value[:, 0], target)
+        heads = 0.0
+        if c.use_classification:
+            heads = heads + losses.classification_loss(
+                out.class_logit.float(), batch.positive, batch.expert, c.lambda_c
+            )
+        if c.use_progress:
+            heads = heads + losses.progress_loss(
+                out.progress.float(), batch.progress, batch.positive, c.lambda_p
+            )
+        return loss + w_demo * heads
 
     def compute_gradients(self, batch: Batch, env_steps: int) -> Tensor:
         """Write the update's gradients into the parameters' ``.grad`` (no optimiser step);
@@ -303,6 +313,8 @@ class Learner:
             return fused_update_gradients(self, batch, w_demo, w_ac)
         self._actor_grad.zero_()
         self._critic_grad.zero_()
+        if self.critic2 is not None:
+            self._critic2_grad.zero_()
         total, vec = self.compute_losses(batch, env_steps)
         total.backward()
         return vec
@@ -316,6 +328,8 @@ class Learner:
             _adam_step(self.actor_opt)
         if not c.bc_only:
             _adam_step(self.critic_opt)
+            if self.critic2_opt is not None:
+                _adam_step(self.critic2_opt)
         self.num_updates += 1
         if self.num_updates % c.target_update_period == 0:
             self.update_targets()
@@ -323,7 +337,15 @@ class Learner:
 
     # -- state ---------------------------------------------------------------------------------
     def state_dict(self) -> dict:
+        second = {}
+        if self.critic2 is not None:
+            second = {
+                "critic2": self.critic2.state_dict(),
+                "target_critic2": self.target_critic2.state_dict(),
+                "critic2_opt": self.critic2_opt.state_dict(),
+            }
         return {
+            **second,
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "target_actor": self.target_actor.state_dict(),
@@ -342,6 +364,10 @@ class Learner:
         self.target_critic.load_state_dict(state["target_critic"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
+        if self.critic2 is not None:
+            self.critic2.load_state_dict(state["critic2"])
+            self.target_critic2.load_state_dict(state["target_critic2"])
+            self.critic2_opt.load_state_dict(state["critic2_opt"])
         self.obs_offset = state["obs_offset"].clone()
         self.obs_inv_scale = state["obs_inv_scale"].clone()
         self.num_updates = int(state["num_updates"])

@@ -41,11 +41,12 @@ from edriad_agent.checkpoint import (
 )
 from edriad_agent.config import EDRIADConfig
 from edriad_agent.demos import DemoEpisode, check_demos
-from edriad_agent.learning import METRIC_NAMES, Learner, set_torch_threads
+from edriad_agent.learning import METRIC_NAMES, Learner
 from edriad_agent.metrics import MetricsLogger, SuccessTracker
 from edriad_agent.networks import ActionScaler
 from edriad_agent.normalization import ObservationNormalizer
 from edriad_agent.replay import ReplayBuffer
+from edriad_agent.runtime import set_torch_threads
 
 
 def check_spaces(env: gym.Env) -> tuple[int, int]:

@@ -1,0 +1,50 @@
+"""Process-wide CPU settings for learning: torch's thread count and glibc's allocator."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import torch
+
+
+def set_torch_threads(n: int) -> int:
+    """Set torch's intra-op threads; returns the number.
+
+    0 means ``OMP_NUM_THREADS`` when it is set (Ray sets it to a trial's reserved CPUs, so two
+    trials sharing two cores do not each start two spinning threads), else the cores this process
+    may use."""
+    if n <= 0 and os.environ.get("OMP_NUM_THREADS", "").isdigit():
+        n = int(os.environ["OMP_NUM_THREADS"])
+    if n <= 0:
+        try:
+            n = len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - non-Linux
+            n = os.cpu_count() or 1
+    if torch.get_num_threads() != n:
+        torch.set_num_threads(n)
+    return n
+
+
+_ALLOCATOR_TUNED = False
+
+
+def tune_cpu_allocator() -> bool:
+    """Keep large freed blocks in glibc's heap (mmap threshold 256 MiB, no trimming below 1 GiB).
+
+    By default glibc serves blocks over ~128 KiB with mmap and unmaps them on free, so every
+    learning update would fault in its ~20 MB of activations and gradients again. Returns whether
+    the settings were applied (only on glibc).
+    """
+    global _ALLOCATOR_TUNED
+    if _ALLOCATOR_TUNED:
+        return True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        ok = libc.mallopt(m_mmap_threshold, 256 << 20) == 1
+        ok = ok and libc.mallopt(m_trim_threshold, 1 << 30) == 1
+    except (OSError, AttributeError):
+        return False
+    _ALLOCATOR_TUNED = ok
+    return ok
