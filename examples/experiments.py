@@ -172,6 +172,19 @@ EXPERIMENTS = {
         "headline run): the time limit bootstraps (Gymnasium) or ends the return (worth 0). "
         "4000 steps: the schedule depends on S only, so these are the protocol's first 4000.",
     ),
+    "peg_overestimation": Experiment(
+        insertion_trial,
+        _grid(
+            edriad={"env_id": "PegInsertRandom-v0", "env_steps": 4000},
+            clipped_double_q={
+                "env_id": "PegInsertRandom-v0",
+                "env_steps": 4000,
+                "agent_overrides": {"clipped_double_q": True},
+            },
+        ),
+        "Diagnosis of the collapse: the critic's Q(s0, a0) climbs to 0.5-0.6 while the returns "
+        "stay near 0.05; TD3's clipped double Q (not in the paper) against the paper's critic.",
+    ),
     "clip_long": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),
