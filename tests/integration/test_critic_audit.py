@@ -1,0 +1,47 @@
+"""examples/critic_audit.py: the critic's Q against the returns that followed, per replay part."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import critic_audit  # noqa: E402
+from agent.point_env import make_env, scripted_demos  # noqa: E402
+
+from edriad_agent import Trainer, fast  # noqa: E402
+from edriad_agent.checkpoint import load_checkpoint  # noqa: E402
+
+
+def test_realised_returns_stop_at_episode_ends():
+    rewards = np.array([0.0, 0.0, 1.0, 0.0, 0.0])
+    ends = np.array([False, False, True, False, True])
+    g = critic_audit.realised_returns(rewards, ends, 0.5)
+    np.testing.assert_allclose(g, [0.25, 0.5, 1.0, 0.0, 0.0])
+
+
+def test_audit_of_a_checkpoint(tmp_path):
+    demos = scripted_demos(3, 2)
+    config = fast().replace(progress_bar=False, total_env_steps=60, pretrain_updates=20)
+    trainer = Trainer(make_env(), config, demos, tmp_path)
+    trainer.train()
+    state = load_checkpoint(tmp_path)
+    ends = critic_audit.episode_ends(trainer.replay)
+    assert ends.sum() == len(demos) + trainer.episodes  # each episode found, none split
+    rows = {r["group"]: r for r in critic_audit.audit(state, block=30)}
+    pos, neg = rows["positive demos"], rows["negative demos"]
+    assert pos["episodes"] == 3 and neg["episodes"] == 2
+    assert pos["transitions"] == sum(d.length for d in demos[:3])
+    assert pos["rewarded_steps"] == 3 and neg["rewarded_steps"] == 0
+    assert neg["realised"] == 0.0 and 0.0 < pos["realised"] < 1.0
+    assert rows["agent, steps 0-30"]["transitions"] == 30
+    assert rows["agent, steps 30-60"]["transitions"] == 30
+    assert all(0.0 <= r["q"] <= 1.0 for r in rows.values())
+    assert "| positive demos | " in critic_audit.markdown(list(rows.values()))
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path / "nowhere")
