@@ -13,6 +13,7 @@ Used by ``examples/peg_demo.py`` (the README's ``make demo``) and the integratio
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import time
@@ -136,12 +137,20 @@ class RewardAudit(gym.Wrapper):
     true insertion depth (``ep0012_step017_inserted_16.2mm.png`` or
     ``..._NOT_inserted_11.8mm.png``; negative depths are above the opening): the classifiers'
     false positives that the agent finds are then there to look at, and a plug rewarded short
-    of the success depth is told from one beside the socket."""
+    of the success depth is told from one beside the socket.
+
+    It also appends one row per finished episode to ``episode_ends.csv`` beside that folder:
+    how the episode ended (``visual_reward``, ``time_limit``, or the env's safety stop:
+    ``workspace``, ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug
+    was truly in and how deep (mm), so the safety stops of a run can be told apart."""
+
+    FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm")
 
     def __init__(self, env: gym.Env, camera: gym.Env, folder: Path):
         super().__init__(env)
         self.camera, self.folder, self.episode = camera, Path(folder), -1
         self.folder.mkdir(parents=True, exist_ok=True)
+        self.ends_file = self.folder.parent / "episode_ends.csv"
 
     def reset(self, **kwargs):
         self.episode, self.steps = self.episode + 1, 0
@@ -157,7 +166,25 @@ class RewardAudit(gym.Wrapper):
             depth = 1000.0 * float(info["insertion_depth"])
             name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}_{depth:.1f}mm.png"
             iio.imwrite(self.folder / name, self.camera.last_image)
+        if terminated or truncated:
+            if reward > 0:
+                ended_by = "visual_reward"
+            elif terminated:
+                ended_by = str(info.get("terminated_by"))
+            else:
+                ended_by = "time_limit"
+            self._log_end(ended_by, bool(info["is_success"]), float(info["insertion_depth"]))
         return obs, reward, terminated, truncated, info
+
+    def _log_end(self, ended_by: str, inserted: bool, depth: float) -> None:
+        new = not self.ends_file.exists()
+        with open(self.ends_file, "a", newline="") as f:
+            writer = csv.writer(f)
+            if new:
+                writer.writerow(self.FIELDS)
+            writer.writerow(
+                [self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}"]
+            )
 
 
 class _LastImage(gym.Wrapper):

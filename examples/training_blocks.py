@@ -8,13 +8,17 @@ episodes; ground-truth insertions (``charts/episode_success``); episodes the vis
 (``charts/episode_return > 0``) and how many of those were real insertions; safety stops (the
 episode ended before the time limit without reward: with the pipeline's
 ``terminate_on_success=False`` nothing else ends an episode early); and, where the run logged
-them, the critic's mean Q(s_0, a_0) beside the mean discounted return the episodes got.
+them, the critic's mean Q(s_0, a_0) beside the mean discounted return the episodes got. Where
+the run folder also has ``episode_ends.csv`` (the pipeline's record of how each episode ended),
+the safety stops are broken down by the env's reason (workspace, orientation, beside_socket).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +40,23 @@ def metrics_file(path: Path) -> Path:
     raise FileNotFoundError(f"no metrics.csv at {path} (nor in it, nor in its agent/)")
 
 
-def blocks(metrics: dict[str, np.ndarray], block: int, time_limit: int) -> list[dict]:
+def read_ends(metrics_path: Path, episodes: int) -> list[str] | None:
+    """How each episode ended, from ``episode_ends.csv`` beside ``metrics_path``; None if absent
+    or if it does not hold one row per episode (the last may be missing: cut by the budget)."""
+    path = metrics_path.parent / "episode_ends.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        ended_by = [row["ended_by"] for row in csv.DictReader(f)]
+    if len(ended_by) not in (episodes, episodes - 1):
+        print(f"{path}: {len(ended_by)} rows for {episodes} episodes (a resumed run?): not used")
+        return None
+    return ended_by + ["budget"] * (episodes - len(ended_by))
+
+
+def blocks(
+    metrics: dict[str, np.ndarray], block: int, time_limit: int, ended_by: list[str] | None = None
+) -> list[dict]:
     """One dict per block of ``block`` env steps, in order (see the module docstring)."""
     steps = metrics["env_steps"]
     if not len(steps):
@@ -64,6 +84,9 @@ def blocks(metrics: dict[str, np.ndarray], block: int, time_limit: int) -> list[
             "q_start": float(np.nanmean(q[sel])) if q is not None and sel.any() else None,
             "discounted_return": float(ret[sel].mean()) if ret is not None and sel.any() else None,
         }
+        if ended_by is not None:
+            reasons = Counter(e for e, s in zip(ended_by, sel & stopped, strict=True) if s)
+            row["stops_by_reason"] = dict(sorted(reasons.items()))
         rows.append(row)
     return rows
 
@@ -72,11 +95,17 @@ def markdown(rows: list[dict]) -> str:
     def num(v: float | None) -> str:
         return "not logged" if v is None or np.isnan(v) else f"{v:.2f}"
 
+    def stops(r: dict) -> str:
+        reasons = r.get("stops_by_reason")
+        if not reasons:
+            return str(r["safety_stops"])
+        return f"{r['safety_stops']} ({', '.join(f'{k} {v}' for k, v in reasons.items())})"
+
     lines = [HEADER]
     for r in rows:
         lines.append(
             f"| {r['start']}-{r['end']} | {r['episodes']} | {r['inserted']} | {r['rewarded']} | "
-            f"{r['rewarded_and_inserted']} | {r['safety_stops']} | {num(r['q_start'])} | "
+            f"{r['rewarded_and_inserted']} | {stops(r)} | {num(r['q_start'])} | "
             f"{num(r['discounted_return'])} |"
         )
     return "\n".join(lines)
@@ -90,8 +119,10 @@ def main() -> None:
     args = parser.parse_args()
     for run in args.runs:
         path = metrics_file(run)
+        metrics = read_metrics(path)
+        ended_by = read_ends(path, len(metrics["env_steps"]))
         print(f"\n{path}\n")
-        print(markdown(blocks(read_metrics(path), args.block, args.time_limit)))
+        print(markdown(blocks(metrics, args.block, args.time_limit, ended_by)))
 
 
 if __name__ == "__main__":

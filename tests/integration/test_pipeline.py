@@ -3,6 +3,7 @@ classifiers -> EDRIAD with the visual reward -> ground-truth evaluation -> repor
 
 from __future__ import annotations
 
+import csv
 import json
 import re
 import sys
@@ -55,6 +56,13 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert len(frames) == rewarded
     name = re.compile(r"ep\d{4}_step\d{3}_(NOT_)?inserted_-?\d+\.\dmm")
     assert all(name.fullmatch(f.stem) for f in frames)
+    # ... and every training episode that ended (the last may be cut by the step budget) says how
+    with open(tiny_run / "agent" / "episode_ends.csv", newline="") as f:
+        ends = list(csv.DictReader(f))
+    assert len(rows) - 1 <= len(ends) <= len(rows)
+    assert sum(e["ended_by"] == "visual_reward" for e in ends) == rewarded
+    reasons = {"visual_reward", "time_limit", "workspace", "orientation", "beside_socket"}
+    assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
 
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):

@@ -67,3 +67,20 @@ def test_runs_without_the_q_columns_say_not_logged(tmp_path):
     assert "not logged" in training_blocks.markdown(rows)
     with pytest.raises(FileNotFoundError, match="no metrics.csv"):
         training_blocks.metrics_file(tmp_path / "missing")
+
+
+def test_safety_stops_broken_down_by_the_pipeline_record(tmp_path):
+    csv = tmp_path / "agent" / "metrics.csv"
+    _write(csv, [(40, 0.0, 0.0, 0.5), (10, 0.0, 0.0, 0.4), (12, 0.0, 0.0, 0.4), (5, 0, 0, 0.3)])
+    ends = ["episode,steps,ended_by,inserted,depth_mm", "0,40,time_limit,0,-3.0",
+            "1,10,beside_socket,0,-9.0", "2,12,workspace,0,-20.0"]  # fmt: skip
+    (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(ends) + "\n")
+    metrics = training_blocks.read_metrics(csv)
+    ended_by = training_blocks.read_ends(csv, len(metrics["env_steps"]))
+    assert ended_by == ["time_limit", "beside_socket", "workspace", "budget"]
+    (row,) = training_blocks.blocks(metrics, 100, 40, ended_by)
+    assert row["safety_stops"] == 2
+    assert row["stops_by_reason"] == {"beside_socket": 1, "workspace": 1}
+    assert "| 2 (beside_socket 1, workspace 1) |" in training_blocks.markdown([row])
+    (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(ends[:2]) + "\n")
+    assert training_blocks.read_ends(csv, 4) is None  # rows missing: a resumed run, not used
