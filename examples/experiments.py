@@ -96,6 +96,15 @@ def _grid(**variants: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return variants
 
 
+def _peg_against_paper(steps: int = 4000, **changes: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The paper's agent on the random peg and, beside it, each named set of config changes.
+    4000 steps: the schedule depends on S only, so these are the protocol's first 4000."""
+    variants = {"edriad": {"env_id": "PegInsertRandom-v0", "env_steps": steps}}
+    for name, overrides in changes.items():
+        variants[name] = {**variants["edriad"], "agent_overrides": overrides}
+    return variants
+
+
 EXPERIMENTS = {
     "peg_random": Experiment(
         insertion_trial,
@@ -160,28 +169,13 @@ EXPERIMENTS = {
     ),
     "peg_time_limit": Experiment(
         insertion_trial,
-        _grid(
-            edriad={"env_id": "PegInsertRandom-v0", "env_steps": 4000},
-            time_limit_terminal={
-                "env_id": "PegInsertRandom-v0",
-                "env_steps": 4000,
-                "agent_overrides": {"bootstrap_truncated": False},
-            },
-        ),
+        _peg_against_paper(time_limit_terminal={"bootstrap_truncated": False}),
         "Diagnosis of the collapse after the demonstration losses decay (by ~2000 steps in the "
-        "headline run): the time limit bootstraps (Gymnasium) or ends the return (worth 0). "
-        "4000 steps: the schedule depends on S only, so these are the protocol's first 4000.",
+        "headline run): the time limit bootstraps (Gymnasium) or ends the return (worth 0).",
     ),
     "peg_overestimation": Experiment(
         insertion_trial,
-        _grid(
-            edriad={"env_id": "PegInsertRandom-v0", "env_steps": 4000},
-            clipped_double_q={
-                "env_id": "PegInsertRandom-v0",
-                "env_steps": 4000,
-                "agent_overrides": {"clipped_double_q": True},
-            },
-        ),
+        _peg_against_paper(clipped_double_q={"clipped_double_q": True}),
         "Diagnosis of the collapse: the critic's Q(s0, a0) climbs to 0.5-0.6 while the returns "
         "stay near 0.05; TD3's clipped double Q (not in the paper) against the paper's critic.",
     ),
