@@ -179,6 +179,12 @@ EXPERIMENTS = {
         "Diagnosis of the collapse: the critic's Q(s0, a0) climbs to 0.5-0.6 while the returns "
         "stay near 0.05; TD3's clipped double Q (not in the paper) against the paper's critic.",
     ),
+    "peg_actor_drift": Experiment(
+        insertion_trial,
+        _peg_against_paper(actor_lr_1e6={"actor_lr": 1e-6}, ac_ramp_3000={"lambda_ac": 3000.0}),
+        "Diagnosis of the collapse: the actor, still close to the positive demos, moves far on "
+        "the states the agent visits; a 10x slower actor, or the actor-critic ramp 6x slower.",
+    ),
     "clip_long": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),
