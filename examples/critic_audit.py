@@ -8,8 +8,10 @@ transitions in the order they happened, one per environment step), splits the re
 episodes (an episode ends at a terminal transition or where the next row does not continue from
 this row's next observation), and computes for every transition the critic's Q(s, a) and the
 return that actually followed it in its episode, ``G_t = sum_k gamma^k r_{t+k}`` (nothing is
-bootstrapped: an episode that timed out is worth what it collected). Rows: positive demos,
-negative demos, and the agent's transitions per block of environment steps.
+bootstrapped: an episode that timed out is worth what it collected), and how far the actor now
+is from the action replayed there, ``|pi(s) - a|^2`` in the agent's [-1, 1] units (on positive
+demos that is what L_BC measures). Rows: positive demos, negative demos, and the agent's
+transitions per block of environment steps.
 
 Q(s, a) values the actor the critic has now, G the behaviour that produced the data, so the two
 may differ honestly where the policy improved; a large positive gap on data whose episodes almost
@@ -63,6 +65,14 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
         [learner.q_value(obs[i : i + batch], action[i : i + batch]).numpy()
          for i in range(0, len(replay), batch)]
     )  # fmt: skip
+    with torch.no_grad():
+        pi = torch.cat(
+            [
+                learner.actor(learner.normalize(obs[i : i + batch]))
+                for i in range(0, len(replay), batch)
+            ]
+        )
+    distance = (pi - action).pow(2).sum(1).numpy()
     ends = episode_ends(replay)
     g = realised_returns(replay.field("reward").astype(np.float64), ends, config.discount)
     expert, positive = replay.field("expert") > 0, replay.field("positive") > 0
@@ -85,6 +95,7 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
                 "q": float(q[sel].mean()),
                 "realised": float(g[sel].mean()),
                 "overestimated": float(np.mean(q[sel] > g[sel] + 0.1)),
+                "actor_distance": float(distance[sel].mean()),
             }
         )
     return rows
@@ -93,13 +104,14 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| replay part | transitions | episodes | rewarded steps | mean Q(s, a) "
-        "| mean realised return | Q > return + 0.1 |",
-        "|---|---|---|---|---|---|---|",
+        "| mean realised return | Q > return + 0.1 | actor's \\|pi(s) - a\\|^2 |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['group']} | {r['transitions']} | {r['episodes']} | {r['rewarded_steps']} | "
-            f"{r['q']:.2f} | {r['realised']:.2f} | {r['overestimated']:.0%} |"
+            f"{r['q']:.2f} | {r['realised']:.2f} | {r['overestimated']:.0%} | "
+            f"{r['actor_distance']:.2f} |"
         )
     return "\n".join(lines)
 
