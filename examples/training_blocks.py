@@ -42,12 +42,15 @@ def metrics_file(path: Path) -> Path:
 
 def read_ends(metrics_path: Path, episodes: int) -> list[str] | None:
     """How each episode ended, from ``episode_ends.csv`` beside ``metrics_path``; None if absent
-    or if it does not hold one row per episode (the last may be missing: cut by the budget)."""
+    or if it does not hold one row per episode (the last may be missing: cut by the budget; or
+    one extra: in a live run the episode that is still learning has ended but is not logged)."""
     path = metrics_path.parent / "episode_ends.csv"
     if not path.is_file():
         return None
     with open(path, newline="") as f:
         ended_by = [row["ended_by"] for row in csv.DictReader(f)]
+    if len(ended_by) == episodes + 1:
+        ended_by = ended_by[:-1]
     if len(ended_by) not in (episodes, episodes - 1):
         print(f"{path}: {len(ended_by)} rows for {episodes} episodes (a resumed run?): not used")
         return None

@@ -82,5 +82,8 @@ def test_safety_stops_broken_down_by_the_pipeline_record(tmp_path):
     assert row["safety_stops"] == 2
     assert row["stops_by_reason"] == {"beside_socket": 1, "workspace": 1}
     assert "| 2 (beside_socket 1, workspace 1) |" in training_blocks.markdown([row])
+    live = [*ends, "3,5,time_limit,0,0.0", "4,40,time_limit,0,0.0"]  # one more than logged
+    (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(live) + "\n")
+    assert training_blocks.read_ends(csv, 4)[-1] == "time_limit"
     (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(ends[:2]) + "\n")
     assert training_blocks.read_ends(csv, 4) is None  # rows missing: a resumed run, not used
