@@ -32,7 +32,7 @@ from torch import Tensor
 from edriad_agent import losses
 from edriad_agent.config import EDRIADConfig
 from edriad_agent.fused import fused_update_gradients
-from edriad_agent.networks import Actor, Critic
+from edriad_agent.networks import Actor, Critic, CriticOutput
 from edriad_agent.replay import Batch
 from edriad_agent.runtime import tune_cpu_allocator
 from edriad_agent.schedule import ac_weight, demo_weight
@@ -180,11 +180,7 @@ class Learner:
     @torch.no_grad()
     def q_value(self, obs: Tensor, action: Tensor) -> Tensor:
         """The critic's expected return of (raw observation, agent-unit action) pairs, (B,)."""
-        out = self.critic(self.normalize(obs.float()), action.float())
-        value = out.value.float()
-        if self.config.distributional:
-            return losses.expected_q(value, self.atoms)
-        return value[:, 0]
+        return self._expected(self.critic(self.normalize(obs.float()), action.float()).value)
 
     def update_targets(self) -> None:
         with torch.no_grad():
@@ -239,28 +235,8 @@ class Learner:
                 out = self.critic.forward_pair(obs, batch.action, pi)
             else:  # ramp(S) = 0 (pretraining): L_AC has no gradient, skip its critic pass
                 out = self.critic(obs, batch.action)
-            value = out.value.float()
-            if c.distributional:
-                td = losses.distributional_td_loss(value[:n], target)
-                q_all = losses.expected_q(value, self.atoms)
-            else:
-                td = losses.scalar_td_loss(value[:n, 0], target)
-                q_all = value[:, 0]
-
-            cls = (
-                losses.classification_loss(
-                    out.class_logit[:n].float(), batch.positive, batch.expert, c.lambda_c
-                )
-                if c.use_classification
-                else zero
-            )
-            prog = (
-                losses.progress_loss(
-                    out.progress[:n].float(), batch.progress, batch.positive, c.lambda_p
-                )
-                if c.use_progress
-                else zero
-            )
+            td, cls, prog = self._critic_terms(out, batch, target)
+            q_all = self._expected(out.value)
             bc = (
                 losses.bc_loss(pi.float(), batch.action, batch.expert, batch.positive, c.lambda_bc)
                 if c.use_bc
@@ -276,33 +252,51 @@ class Learner:
         vec = torch.stack([td, cls, prog, bc, ac, critic_loss, actor_loss, q_mean])
         return total, vec.detach().float()
 
+    def _expected(self, value: Tensor) -> Tensor:
+        """Q per row of a critic's value head: the distribution's mean, or the scalar."""
+        value = value.float()
+        if self.config.distributional:
+            return losses.expected_q(value, self.atoms)
+        return value[:, 0]
+
     def _lower(self, value: Tensor, other: Tensor) -> Tensor:
         """Per row, whichever of two target critic outputs has the lower expected value."""
-        if self.config.distributional:
-            first = losses.expected_q(value, self.atoms) <= losses.expected_q(other, self.atoms)
-        else:
-            first = value[:, 0] <= other[:, 0]
+        first = self._expected(value) <= self._expected(other)
         return torch.where(first[:, None], value, other)
+
+    def _critic_terms(
+        self, out: CriticOutput, batch: Batch, target: Tensor
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """(L_TD, L_c, L_p) of a critic's output whose first B rows are ``batch``'s (s, a); a
+        switched-off head loss is 0."""
+        c = self.config
+        n = batch.obs.shape[0]
+        zero = batch.reward.new_zeros(())
+        value = out.value[:n].float()
+        if c.distributional:
+            td = losses.distributional_td_loss(value, target)
+        else:
+            td = losses.scalar_td_loss(value[:, 0], target)
+        cls = (
+            losses.classification_loss(
+                out.class_logit[:n].float(), batch.positive, batch.expert, c.lambda_c
+            )
+            if c.use_classification
+            else zero
+        )
+        prog = (
+            losses.progress_loss(
+                out.progress[:n].float(), batch.progress, batch.positive, c.lambda_p
+            )
+            if c.use_progress
+            else zero
+        )
+        return td, cls, prog
 
     def _second_critic_loss(self, batch: Batch, obs: Tensor, target: Tensor, w_demo: float):
         """The second critic's TD loss on the shared target, plus its weighted head losses."""
-        c = self.config
-        out = self.critic2(obs, batch.action)
-        value = out.value.float()
-        if c.distributional:
-            loss = losses.distributional_td_loss(value, target)
-        else:
-            loss = losses.scalar_td_loss(value[:, 0], target)
-        heads = 0.0
-        if c.use_classification:
-            heads = heads + losses.classification_loss(
-                out.class_logit.float(), batch.positive, batch.expert, c.lambda_c
-            )
-        if c.use_progress:
-            heads = heads + losses.progress_loss(
-                out.progress.float(), batch.progress, batch.positive, c.lambda_p
-            )
-        return loss + w_demo * heads
+        td, cls, prog = self._critic_terms(self.critic2(obs, batch.action), batch, target)
+        return td + w_demo * (cls + prog)
 
     def compute_gradients(self, batch: Batch, env_steps: int) -> Tensor:
         """Write the update's gradients into the parameters' ``.grad`` (no optimiser step);
