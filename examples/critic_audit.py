@@ -61,18 +61,13 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
     replay = ReplayBuffer.from_state_dict(state["replay"])
     obs = torch.from_numpy(replay.field("obs").copy())
     action = torch.from_numpy(replay.field("action").copy())
-    q = np.concatenate(
-        [learner.q_value(obs[i : i + batch], action[i : i + batch]).numpy()
-         for i in range(0, len(replay), batch)]
-    )  # fmt: skip
-    with torch.no_grad():
-        pi = torch.cat(
-            [
-                learner.actor(learner.normalize(obs[i : i + batch]))
-                for i in range(0, len(replay), batch)
-            ]
-        )
-    distance = (pi - action).pow(2).sum(1).numpy()
+    q, distance = [], []
+    with torch.no_grad():  # in chunks: the replay may hold many thousand transitions
+        for i in range(0, len(replay), batch):
+            o, a = obs[i : i + batch], action[i : i + batch]
+            q.append(learner.q_value(o, a).numpy())
+            distance.append((learner.actor(learner.normalize(o)) - a).pow(2).sum(1).numpy())
+    q, distance = np.concatenate(q), np.concatenate(distance)
     ends = episode_ends(replay)
     g = realised_returns(replay.field("reward").astype(np.float64), ends, config.discount)
     expert, positive = replay.field("expert") > 0, replay.field("positive") > 0
