@@ -185,6 +185,20 @@ EXPERIMENTS = {
         "Diagnosis of the collapse: the actor, still close to the positive demos, moves far on "
         "the states the agent visits; a 10x slower actor, or the actor-critic ramp 6x slower.",
     ),
+    "peg_demo_floor": Experiment(
+        insertion_trial,
+        _peg_against_paper(
+            floor_0_5={"demo_weight_floor": 0.5},
+            slow_actor_floor_0_2={
+                "actor_lr": 1e-6,
+                "pretrain_updates": 10_000,
+                "demo_weight_floor": 0.2,
+            },
+        ),
+        "Against the collapse: the demonstration losses' weight kept from decaying below a "
+        "floor (not in the paper), at the paper's actor learning rate and at a 10x slower actor "
+        "with 10x the pretraining updates (so that it starts where the paper's does).",
+    ),
     "clip_long": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),

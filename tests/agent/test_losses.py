@@ -126,6 +126,8 @@ def test_actor_critic_loss_and_expected_q():
 def test_schedule():
     assert demo_weight(0, 500) == 1.0
     assert demo_weight(500, 500) == pytest.approx(math.exp(-1))
+    assert demo_weight(500, 500, floor=0.2) == pytest.approx(math.exp(-1))
+    assert demo_weight(5000, 500, floor=0.2) == 0.2  # exp(-10) would be 4.5e-5
     assert ac_weight(0, 500) == 0.0  # starts at 0: pretraining has no actor-critic gradient
     assert ac_weight(250, 500) == pytest.approx(0.25)
     assert ac_weight(500, 500) == 1.0

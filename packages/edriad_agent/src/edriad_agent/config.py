@@ -63,6 +63,9 @@ class EDRIADConfig:
     """lambda_BC, weight of the behaviour-cloning loss L_BC."""
     lambda_e: float = 500.0
     """lambda_e: the demonstration losses are scaled by exp(-S / lambda_e), S = env steps."""
+    demo_weight_floor: float = 0.0
+    """Not in the paper (0 = the paper): the demonstration losses' weight never decays below
+    this, so that L_BC keeps the actor near the demos (and L_c, L_p keep the heads trained)."""
     lambda_ac: float = 500.0
     """lambda_AC: the actor-critic loss is scaled by a ramp in S / lambda_AC (see ``ac_ramp``)."""
     ac_ramp: AcRamp = "quadratic"
@@ -165,6 +168,8 @@ class EDRIADConfig:
             raise ValueError(f"v_max ({self.v_max}) must exceed v_min ({self.v_min})")
         if self.batch_size < 1 or self.updates_per_step < 0 or self.target_update_period < 1:
             raise ValueError("batch_size, target_update_period must be >= 1, updates >= 0")
+        if not 0.0 <= self.demo_weight_floor <= 1.0:
+            raise ValueError(f"demo_weight_floor must be in [0, 1], got {self.demo_weight_floor}")
         if self.obs_groups is not None:
             self.obs_groups = tuple(int(g) for g in self.obs_groups)
             if any(g < 1 for g in self.obs_groups):

@@ -168,7 +168,10 @@ class Learner:
         c = self.config
         if c.bc_only:
             return 1.0, 0.0
-        return demo_weight(env_steps, c.lambda_e), ac_weight(env_steps, c.lambda_ac, c.ac_ramp)
+        return (
+            demo_weight(env_steps, c.lambda_e, c.demo_weight_floor),
+            ac_weight(env_steps, c.lambda_ac, c.ac_ramp),
+        )
 
     def attach_grads(self) -> None:
         """Point every parameter's ``.grad`` at its slice of the flat gradient buffer (undoes a

@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 
 
-def demo_weight(env_steps: float, lambda_e: float) -> float:
-    """exp(-S / lambda_e): decay of the demonstration losses L_c, L_p and L_BC."""
+def demo_weight(env_steps: float, lambda_e: float, floor: float = 0.0) -> float:
+    """exp(-S / lambda_e): decay of the demonstration losses L_c, L_p and L_BC, never below
+    ``floor`` (0 in the paper)."""
     if lambda_e <= 0:
-        return 0.0
-    return math.exp(-float(env_steps) / lambda_e)
+        return floor
+    return max(math.exp(-float(env_steps) / lambda_e), floor)
 
 
 def ac_weight(env_steps: float, lambda_ac: float, ramp: str = "quadratic") -> float:

@@ -16,9 +16,9 @@ something:
   from the wrist camera the tip disappears behind the block as it would into the hole (an
   agent trained without this negative found that the reward classifiers took it for inserted).
 
-The clip (``ClipInsert*``) keeps ``hover`` and ``tilt_jam`` as they are, and has its own
-``miss_probe`` (a wider miss: a prong is 4 mm across) and ``stop_short`` (barbs on the lips, not
-past them), plus:
+The clip (``ClipInsert*``) keeps ``hover``, ``pull_away`` and ``tilt_jam`` as they are, and has
+its own ``miss_probe`` (a wider miss: a prong is 4 mm across) and ``stop_short`` (barbs on the
+lips, not past them), plus:
 
 * ``one_prong``: rolls the clip 0.13-0.16 rad about the housing's x axis (one prong lower than
   the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
@@ -251,6 +251,30 @@ class Hover(NegativeDemonstrator):
         return np.array([*(self.drift + wobble), self.height])
 
 
+class PullAway(NegativeDemonstrator):
+    """Comes down to 10-30 mm above the socket, then rises to 60-95 mm above the opening and
+    drifts up to 15 mm sideways there, never touching the socket."""
+
+    name = "pull_away"
+
+    def __init__(self, env, rng=None, noise=None, speed: float = 0.03):
+        super().__init__(env, rng, noise, speed)
+
+    def _setup(self) -> None:
+        self.turn_height = self.rng.uniform(0.010, 0.030)
+        self.top = self.rng.uniform(0.060, 0.095)
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        self.offset = self.rng.uniform(0.0, 0.015) * np.array([np.cos(angle), np.sin(angle)])
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if local[2] > self.turn_height + 0.001:
+                return np.array([0.0, 0.0, self.turn_height])
+            self.phase = "away"
+        wobble = 0.003 * np.array([np.sin(0.3 * self.t), np.cos(0.4 * self.t)])
+        return np.array([*(self.offset + wobble), self.top])
+
+
 class ClipMissAndProbe(MissAndProbe):
     """``miss_probe`` for the clip: lands 5-8 mm off (the prongs are 4 mm across, the holes
     5.4 mm across and 7 mm along the prong line) and probes there."""
@@ -325,7 +349,8 @@ class MisalignedProngs(NegativeDemonstrator):
 #: Failure strategies per task (env id prefix), by name.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
-        cls.name: cls for cls in (MissAndProbe, StopShort, TiltAndJam, Hover, PastTheEdge)
+        cls.name: cls
+        for cls in (MissAndProbe, StopShort, TiltAndJam, Hover, PastTheEdge, PullAway)  # fmt: skip
     },
     "ClipInsert": {
         cls.name: cls
@@ -334,6 +359,7 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
             ClipStopShort,
             ClipTiltAndJam,
             Hover,
+            PullAway,
             OneProng,
             MisalignedProngs,
         )
