@@ -73,6 +73,20 @@ def test_bc_gradient_not_overwritten_once_actor_critic_is_on():
     assert all(b.abs().sum() > 0 for b in bc_only)
 
 
+def test_demo_weight_floor_keeps_bc_on_the_actor_late_in_training():
+    s = 20_000  # exp(-S/lambda_e) = exp(-20) with fast()'s lambda_e
+    paper, floored = make_learner(), make_learner(demo_weight_floor=0.3)
+    assert paper.weights(s)[0] < 1e-8 and floored.weights(s) == (0.3, 1.0)
+    batch = make_replay(expert=1.0).sample(64, np.random.default_rng(1))
+    floored.compute_losses(batch, s)[0].backward()
+    without_bc = make_learner(demo_weight_floor=0.3, use_bc=False)
+    without_bc.compute_losses(batch, s)[0].backward()
+    difference = [g - h for g, h in zip(grads(floored.actor), grads(without_bc.actor), strict=True)]
+    assert all(d.abs().sum() > 0 for d in difference)  # L_BC still reaches the actor
+    with pytest.raises(ValueError, match="demo_weight_floor"):
+        fast().replace(demo_weight_floor=1.5)
+
+
 def test_critic_receives_head_losses_and_no_actor_critic_gradient():
     learner = make_learner()
     batch = make_replay().sample(64, np.random.default_rng(2))

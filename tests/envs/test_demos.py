@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import insertion_envs  # noqa: F401
+from insertion_envs.base_env import START_HEIGHT
 from insertion_envs.demos.cli import main as cli_main
 from insertion_envs.demos.collect import collect_demos, run_episode
 from insertion_envs.demos.human import RecordingSession
@@ -93,6 +94,23 @@ def _check_negatives(env_id: str, episodes: int) -> None:
 @pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertRandom-v0"])
 def test_negative_demonstrators_never_insert(env_id):
     _check_negatives(env_id, episodes=2)
+
+
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertFixed-v0"])
+def test_pull_away_shows_the_socket_from_above_the_start(env_id):
+    env = gym.make(env_id, use_camera=False)
+    demo = strategies_for(env_id)["pull_away"](env.unwrapped, np.random.default_rng(4))
+    env.reset(seed=2100)
+    demo.reset()
+    heights, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(demo())
+        opening, frame = env.unwrapped.socket_frame()
+        heights.append(float((frame.T @ (env.unwrapped.plug_tip()[0] - opening))[2]))
+    assert truncated and info["terminated_by"] is None  # no safety stop on the way
+    assert 0.005 < min(heights) < 0.035  # came down towards the socket first
+    assert heights[-1] > START_HEIGHT + 0.01  # then held above where episodes start
+    env.close()
 
 
 def test_clip_strategies():
