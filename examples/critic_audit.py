@@ -70,12 +70,14 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
     q, distance = np.concatenate(q), np.concatenate(distance)
     ends = episode_ends(replay)
     g = realised_returns(replay.field("reward").astype(np.float64), ends, config.discount)
-    expert, positive = replay.field("expert") > 0, replay.field("positive") > 0
-    groups = [("positive demos", expert & positive), ("negative demos", expert & ~positive)]
     n_demo = int(state["num_demo_transitions"])
+    # The demonstrations are the first rows (with ``self_imitation`` some agent rows are also
+    # flagged expert; they count here as the agent's).
+    demo, positive = np.arange(len(replay)) < n_demo, replay.field("positive") > 0
+    groups = [("positive demos", demo & positive), ("negative demos", demo & ~positive)]
     env_step = np.arange(len(replay)) - n_demo + 1  # agent rows: the env step they were taken
     for start in range(0, int(state["env_steps"]), block):
-        sel = (~expert) & (env_step > start) & (env_step <= start + block)
+        sel = (~demo) & (env_step > start) & (env_step <= start + block)
         groups.append((f"agent, steps {start}-{start + block}", sel))
     rows = []
     for name, sel in groups:

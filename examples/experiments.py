@@ -194,10 +194,12 @@ EXPERIMENTS = {
                 "pretrain_updates": 10_000,
                 "demo_weight_floor": 0.2,
             },
+            self_imitation_floor_0_2={"self_imitation": True, "demo_weight_floor": 0.2},
         ),
         "Against the collapse: the demonstration losses' weight kept from decaying below a "
         "floor (not in the paper), at the paper's actor learning rate and at a 10x slower actor "
-        "with 10x the pretraining updates (so that it starts where the paper's does).",
+        "with 10x the pretraining updates (so that it starts where the paper's does), and with "
+        "the agent's own rewarded episodes imitated as positive demos.",
     ),
     "clip_long": Experiment(
         insertion_trial,

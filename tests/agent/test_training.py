@@ -249,3 +249,31 @@ def test_episode_row_compares_q_with_the_return():
     gamma = config.discount
     expected = gamma ** (row["charts/episode_length"] - 1) * row["charts/episode_return"]
     assert row["charts/discounted_return"] == pytest.approx(expected)  # reward only at the end
+
+
+def test_self_imitation_relabels_rewarded_episodes_only():
+    """With ``self_imitation`` the agent's rewarded episodes become positive demonstrations in
+    the replay (expert, positive, chi = (t + 1) / T); unrewarded ones stay agent data."""
+    config = cfg(total_env_steps=300, self_imitation=True, pretrain_updates=50)
+    trainer = Trainer(make_env(), config, scripted_demos())
+    n_demo = trainer.num_demo_transitions
+    rewarded = unrewarded = 0
+    while trainer.env_steps < 300:
+        start = len(trainer.replay)
+        row = trainer.run_episode()
+        rows = slice(start, len(trainer.replay))
+        expert, positive = (
+            trainer.replay.field("expert")[rows],
+            trainer.replay.field("positive")[rows],
+        )
+        if row["charts/episode_return"] > 0:
+            rewarded += 1
+            assert expert.all() and positive.all()
+            t = row["charts/episode_length"]
+            progress = trainer.replay.field("progress")[rows]
+            np.testing.assert_allclose(progress, np.arange(1, t + 1) / t, rtol=1e-6)
+        else:
+            unrewarded += 1
+            assert not expert.any() and not positive.any()
+    assert rewarded > 0 and unrewarded > 0  # both kinds happened, so both branches were checked
+    assert trainer.replay.field("expert")[:n_demo].all()  # the demos are untouched

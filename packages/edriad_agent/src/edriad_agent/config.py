@@ -66,6 +66,10 @@ class EDRIADConfig:
     demo_weight_floor: float = 0.0
     """Not in the paper (0 = the paper): the demonstration losses' weight never decays below
     this, so that L_BC keeps the actor near the demos (and L_c, L_p keep the heads trained)."""
+    self_imitation: bool = False
+    """Not in the paper: each of the agent's own episodes that got a reward joins the positive
+    demonstrations in the replay (delta^e = delta^c = 1, chi = (t + 1) / T), so that L_BC, L_c and
+    L_p hold the actor and the heads to what worked on the agent's own states too."""
     lambda_ac: float = 500.0
     """lambda_AC: the actor-critic loss is scaled by a ramp in S / lambda_AC (see ``ac_ramp``)."""
     ac_ramp: AcRamp = "quadratic"

@@ -97,6 +97,17 @@ class ReplayBuffer:
             [float(terminated)], expert, positive, progress,
         )  # fmt: skip
 
+    def mark_positive_demo(self, start: int, stop: int) -> None:
+        """Relabel rows ``[start, stop)`` (one episode) as a positive demonstration: expert and
+        positive flags 1, progress ``(t + 1) / T`` as for a demo."""
+        if not 0 <= start < stop <= self._size:
+            raise IndexError(f"rows [{start}, {stop}) outside the replay's {self._size}")
+        c, n = self._cols, stop - start
+        rows = self._data[start:stop]
+        rows[:, c["expert"]] = 1.0
+        rows[:, c["positive"]] = 1.0
+        rows[:, c["progress"]] = (np.arange(1, n + 1, dtype=np.float32) / n)[:, None]
+
     def field(self, name: str) -> np.ndarray:
         """A view of one field over the stored transitions (squeezed for scalar fields)."""
         col = self._data[: self._size, self._cols[name]]

@@ -241,6 +241,7 @@ class Trainer:
             obs, info = env.reset()
         obs = check_obs(obs, "env.reset")
         self.noise.reset()
+        first_row = len(self.replay)
         ep_return, discounted, length, success = 0.0, 0.0, 0, False
         while True:
             action = self.policy.agent_action(obs) + self.noise.sample(self.rng)
@@ -270,6 +271,9 @@ class Trainer:
                 break
         self.episodes += 1
         self.tracker.end_episode(self.env_steps, success)
+        # The agent knows its reward, not the ground truth: a rewarded episode is imitated.
+        if c.self_imitation and ep_return > 0:
+            self.replay.mark_positive_demo(first_row, len(self.replay))
         losses = self._learn(c.updates_per_step * length)
         w_demo, w_ac = self.learner.weights(self.env_steps)
         row = {
