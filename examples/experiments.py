@@ -105,11 +105,26 @@ def _peg_against_paper(steps: int = 4000, **changes: dict[str, Any]) -> dict[str
     return variants
 
 
+#: Not the paper's: a 10x slower actor (with 10x the pretraining updates, so that it starts where
+#: the paper's does) and a floor under the demonstration losses' weight; the one change found so
+#: far that did not collapse (docs/RESULTS.md, ``peg_demo_floor``).
+SLOW_ACTOR_FLOOR = {"actor_lr": 1e-6, "pretrain_updates": 10_000, "demo_weight_floor": 0.2}
+
 EXPERIMENTS = {
     "peg_random": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "PegInsertRandom-v0"}),
         "Headline: EDRIAD on the random peg socket, visual reward (paper: 97 %).",
+    ),
+    "peg_random_slow_actor": Experiment(
+        insertion_trial,
+        _grid(
+            slow_actor_floor_0_2={
+                "env_id": "PegInsertRandom-v0",
+                "agent_overrides": SLOW_ACTOR_FLOOR,
+            }
+        ),  # fmt: skip
+        "The headline protocol (6000 steps) with the slower actor and the demo-weight floor.",
     ),
     "clip_random": Experiment(
         insertion_trial,
@@ -189,11 +204,7 @@ EXPERIMENTS = {
         insertion_trial,
         _peg_against_paper(
             floor_0_5={"demo_weight_floor": 0.5},
-            slow_actor_floor_0_2={
-                "actor_lr": 1e-6,
-                "pretrain_updates": 10_000,
-                "demo_weight_floor": 0.2,
-            },
+            slow_actor_floor_0_2=SLOW_ACTOR_FLOOR,
             self_imitation_floor_0_2={"self_imitation": True, "demo_weight_floor": 0.2},
         ),
         "Against the collapse: the demonstration losses' weight kept from decaying below a "

@@ -21,3 +21,5 @@ def test_every_experiment_variant_is_runnable():
         for variant, params in experiment.variants.items():
             assert params["env_id"] in insertion_envs.ENV_IDS, (name, variant)
             assert params.get("agent_variant", "edriad") in edriad_agent.VARIANTS, (name, variant)
+            # config changes name real fields with valid values (raises otherwise)
+            edriad_agent.paper().replace(**params.get("agent_overrides", {}))
