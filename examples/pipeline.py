@@ -152,6 +152,20 @@ class RewardAudit(gym.Wrapper):
         self.folder.mkdir(parents=True, exist_ok=True)
         self.ends_file = self.folder.parent / "episode_ends.csv"
 
+    def resume_at(self, episodes: int) -> None:
+        """Continue a resumed run after its checkpoint's ``episodes``: what the killed run
+        recorded past them (it replays those episodes) is dropped, rows and frames."""
+        self.episode = episodes - 1
+        if self.ends_file.exists():
+            with open(self.ends_file, newline="") as f:
+                rows = list(csv.reader(f))
+            kept = [rows[0]] + [r for r in rows[1:] if int(r[0]) < episodes]
+            with open(self.ends_file, "w", newline="") as f:
+                csv.writer(f).writerows(kept)
+        for frame in self.folder.glob("ep*_step*.png"):
+            if int(frame.name[2:6]) >= episodes:
+                frame.unlink()
+
     def reset(self, **kwargs):
         self.episode, self.steps = self.episode + 1, 0
         return self.env.reset(**kwargs)
@@ -308,6 +322,8 @@ def agent_stage(
         f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"
     )
     trainer = edriad_agent.Trainer(env, agent, None if resume else demos, out, resume=resume)
+    if isinstance(env, RewardAudit):
+        env.resume_at(trainer.episodes)
     if not resume:
         # Keep the pretrained start, to show how far interaction takes the policy from it.
         trainer.pretrain()

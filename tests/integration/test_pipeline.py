@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import peg_demo  # noqa: E402
 from pipeline import (  # noqa: E402
     PipelineConfig,
+    RewardAudit,
     RunPaths,
     agent_demos,
     demos_stage,
@@ -63,6 +64,27 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert sum(e["ended_by"] == "visual_reward" for e in ends) == rewarded
     reasons = {"visual_reward", "time_limit", "workspace", "orientation", "beside_socket"}
     assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
+
+
+def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
+    """A resumed run replays the episodes after its checkpoint: what the killed run recorded for
+    them goes, and the numbering goes on from the checkpoint (not from 0)."""
+    import gymnasium as gym
+
+    env = gym.make("PegInsertFixed-v0", use_camera=False)
+    audit = RewardAudit(env, env, tmp_path / "rewarded_frames")
+    with open(audit.ends_file, "w", newline="") as f:
+        csv.writer(f).writerows([RewardAudit.FIELDS] + [[i, 40, "time_limit", 0, "-1.0"]
+                                                        for i in range(5)])  # fmt: skip
+    for i in (1, 3, 4):
+        (audit.folder / f"ep{i:04d}_step012_inserted_15.5mm.png").write_bytes(b"png")
+    audit.resume_at(3)  # checkpoint after 3 episodes; the killed run had finished 5
+    with open(audit.ends_file, newline="") as f:
+        assert [r["episode"] for r in csv.DictReader(f)] == ["0", "1", "2"]
+    assert [p.name[:6] for p in audit.folder.glob("*.png")] == ["ep0001"]
+    audit.reset(seed=0)
+    assert audit.episode == 3
+    env.close()
 
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
