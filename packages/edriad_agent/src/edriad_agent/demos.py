@@ -78,7 +78,12 @@ class DemoEpisode:
             return self.progress
         if not self.positive:
             return np.zeros(self.length, dtype=np.float32)
-        return (np.arange(1, self.length + 1, dtype=np.float32) / self.length).astype(np.float32)
+        return positive_progress(self.length)
+
+
+def positive_progress(length: int) -> np.ndarray:
+    """chi of a successful episode of ``length`` steps: ``(t + 1) / T``, float32."""
+    return np.arange(1, length + 1, dtype=np.float32) / np.float32(length)
 
 
 def check_demos(demos: Sequence[DemoEpisode], obs_dim: int, act_dim: int) -> None:

@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from edriad_agent.demos import positive_progress
+
 
 class Batch(NamedTuple):
     obs: Tensor
@@ -102,11 +104,11 @@ class ReplayBuffer:
         positive flags 1, progress ``(t + 1) / T`` as for a demo."""
         if not 0 <= start < stop <= self._size:
             raise IndexError(f"rows [{start}, {stop}) outside the replay's {self._size}")
-        c, n = self._cols, stop - start
+        c = self._cols
         rows = self._data[start:stop]
         rows[:, c["expert"]] = 1.0
         rows[:, c["positive"]] = 1.0
-        rows[:, c["progress"]] = (np.arange(1, n + 1, dtype=np.float32) / n)[:, None]
+        rows[:, c["progress"]] = positive_progress(stop - start)[:, None]
 
     def field(self, name: str) -> np.ndarray:
         """A view of one field over the stored transitions (squeezed for scalar fields)."""
