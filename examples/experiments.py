@@ -123,7 +123,7 @@ EXPERIMENTS = {
                 "env_id": "PegInsertRandom-v0",
                 "agent_overrides": SLOW_ACTOR_FLOOR,
             }
-        ),  # fmt: skip
+        ),
         "The headline protocol (6000 steps) with the slower actor and the demo-weight floor.",
     ),
     "clip_random": Experiment(

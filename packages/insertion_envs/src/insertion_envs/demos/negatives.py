@@ -350,7 +350,14 @@ class MisalignedProngs(NegativeDemonstrator):
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
         cls.name: cls
-        for cls in (MissAndProbe, StopShort, TiltAndJam, Hover, PastTheEdge, PullAway)  # fmt: skip
+        for cls in (
+            MissAndProbe,
+            StopShort,
+            TiltAndJam,
+            Hover,
+            PastTheEdge,
+            PullAway,
+        )
     },
     "ClipInsert": {
         cls.name: cls
