@@ -163,7 +163,8 @@ class RewardAudit(gym.Wrapper):
             with open(self.ends_file, "w", newline="") as f:
                 csv.writer(f).writerows(kept)
         for frame in self.folder.glob("ep*_step*.png"):
-            if int(frame.name[2:6]) >= episodes:
+            # ``step`` pads the episode to 4 digits; past 9999 it writes more.
+            if int(frame.name[2:].split("_", 1)[0]) >= episodes:
                 frame.unlink()
 
     def reset(self, **kwargs):

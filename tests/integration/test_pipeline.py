@@ -84,6 +84,10 @@ def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
     assert [p.name[:6] for p in audit.folder.glob("*.png")] == ["ep0001"]
     audit.reset(seed=0)
     assert audit.episode == 3
+    for i in (10000, 10002):  # past 9999 the episode field widens
+        (audit.folder / f"ep{i:04d}_step012_inserted_15.5mm.png").write_bytes(b"png")
+    audit.resume_at(10001)
+    assert sorted(p.name[:7] for p in audit.folder.glob("*.png")) == ["ep0001_", "ep10000"]
     env.close()
 
 
