@@ -61,13 +61,14 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
     replay = ReplayBuffer.from_state_dict(state["replay"])
     obs = torch.from_numpy(replay.field("obs").copy())
     action = torch.from_numpy(replay.field("action").copy())
-    q, distance = [], []
+    q, pi = [], []
     with torch.no_grad():  # in chunks: the replay may hold many thousand transitions
         for i in range(0, len(replay), batch):
             o, a = obs[i : i + batch], action[i : i + batch]
             q.append(learner.q_value(o, a).numpy())
-            distance.append((learner.actor(learner.normalize(o)) - a).pow(2).sum(1).numpy())
-    q, distance = np.concatenate(q), np.concatenate(distance)
+            pi.append(learner.actor(learner.normalize(o)).numpy())
+    q, pi, action = np.concatenate(q), np.concatenate(pi), action.numpy()
+    distance = ((pi - action) ** 2).sum(1)
     ends = episode_ends(replay)
     g = realised_returns(replay.field("reward").astype(np.float64), ends, config.discount)
     n_demo = int(state["num_demo_transitions"])
@@ -93,6 +94,9 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
                 "realised": float(g[sel].mean()),
                 "overestimated": float(np.mean(q[sel] > g[sel] + 0.1)),
                 "actor_distance": float(distance[sel].mean()),
+                "action_size": float(np.abs(action[sel]).mean()),
+                "actor_size": float(np.abs(pi[sel]).mean()),
+                "actor_saturated": float(np.mean(np.abs(pi[sel]) > 0.95)),
             }
         )
     return rows
@@ -101,14 +105,16 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| replay part | transitions | episodes | rewarded steps | mean Q(s, a) "
-        "| mean realised return | Q > return + 0.1 | actor's \\|pi(s) - a\\|^2 |",
-        "|---|---|---|---|---|---|---|---|",
+        "| mean realised return | Q > return + 0.1 | actor's \\|pi(s) - a\\|^2 "
+        "| mean \\|a\\| | mean \\|pi(s)\\| | \\|pi(s)\\| > 0.95 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['group']} | {r['transitions']} | {r['episodes']} | {r['rewarded_steps']} | "
             f"{r['q']:.2f} | {r['realised']:.2f} | {r['overestimated']:.0%} | "
-            f"{r['actor_distance']:.2f} |"
+            f"{r['actor_distance']:.2f} | {r['action_size']:.2f} | {r['actor_size']:.2f} | "
+            f"{r['actor_saturated']:.0%} |"
         )
     return "\n".join(lines)
 

@@ -43,6 +43,10 @@ def test_audit_of_a_checkpoint(tmp_path):
     assert rows["agent, steps 30-60"]["transitions"] == 30
     assert all(0.0 <= r["q"] <= 1.0 for r in rows.values())
     assert all(0.0 <= r["actor_distance"] <= 4.0 * 2 for r in rows.values())  # 2 action dims
+    demo_actions = np.concatenate([d.actions for d in demos[:3]])
+    assert pos["action_size"] == pytest.approx(np.abs(demo_actions).mean(), rel=1e-5)
+    assert all(0.0 <= r["actor_saturated"] <= 1.0 for r in rows.values())
+    assert all(0.0 <= r["actor_size"] <= 1.0 for r in rows.values())
     assert "| positive demos | " in critic_audit.markdown(list(rows.values()))
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "nowhere")
