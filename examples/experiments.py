@@ -110,6 +110,10 @@ def _peg_against_paper(steps: int = 4000, **changes: dict[str, Any]) -> dict[str
 #: far that did not collapse (docs/RESULTS.md, ``peg_demo_floor``).
 SLOW_ACTOR_FLOOR = {"actor_lr": 1e-6, "pretrain_updates": 10_000, "demo_weight_floor": 0.2}
 
+#: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
+#: the ground truth: no perception between the agent and the task.
+_FIXED_STATE = {"env_id": "PegInsertFixed-v0", "vision": False, "env_steps": 4000}
+
 EXPERIMENTS = {
     "peg_random": Experiment(
         insertion_trial,
@@ -211,6 +215,15 @@ EXPERIMENTS = {
         "floor (not in the paper), at the paper's actor learning rate and at a 10x slower actor "
         "with 10x the pretraining updates (so that it starts where the paper's does), and with "
         "the agent's own rewarded episodes imitated as positive demos.",
+    ),
+    "peg_fixed_state": Experiment(
+        insertion_trial,
+        _grid(
+            edriad=_FIXED_STATE,
+            slow_actor_floor_0_2={**_FIXED_STATE, "agent_overrides": SLOW_ACTOR_FLOOR},
+        ),
+        "The collapse without perception: the fixed socket, joint state only, ground-truth "
+        "reward (the paper's agent collapses there too by ~1000 steps), and the slower actor.",
     ),
     "clip_long": Experiment(
         insertion_trial,

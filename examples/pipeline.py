@@ -140,16 +140,20 @@ class RewardAudit(gym.Wrapper):
     of the success depth is told from one beside the socket.
 
     It also appends one row per finished episode to ``episode_ends.csv`` beside that folder:
-    how the episode ended (``visual_reward``, ``time_limit``, or the env's safety stop:
-    ``workspace``, ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug
-    was truly in and how deep (mm), so the safety stops of a run can be told apart."""
+    how the episode ended (``visual_reward``, ``time_limit``, or the env's stop: ``success``
+    where the env itself ends on the ground truth, or a safety stop: ``workspace``,
+    ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug was truly in
+    and how deep (mm), so the safety stops of a run can be told apart. With ``camera=None``
+    (the state-only agent, rewarded by the ground truth) only that file is written."""
 
     FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm")
 
-    def __init__(self, env: gym.Env, camera: gym.Env, folder: Path):
+    def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
         super().__init__(env)
         self.camera, self.folder, self.episode = camera, Path(folder), -1
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self.folder.parent.mkdir(parents=True, exist_ok=True)
+        if camera is not None:
+            self.folder.mkdir(exist_ok=True)
         self.ends_file = self.folder.parent / "episode_ends.csv"
 
     def resume_at(self, episodes: int) -> None:
@@ -174,7 +178,8 @@ class RewardAudit(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self.steps += 1
-        if reward > 0:
+        visual = self.camera is not None
+        if reward > 0 and visual:
             import imageio.v3 as iio
 
             label = "inserted" if info["is_success"] else "NOT_inserted"
@@ -182,7 +187,7 @@ class RewardAudit(gym.Wrapper):
             name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}_{depth:.1f}mm.png"
             iio.imwrite(self.folder / name, self.camera.last_image)
         if terminated or truncated:
-            if reward > 0:
+            if reward > 0 and visual:
                 ended_by = "visual_reward"
             elif terminated:
                 ended_by = str(info.get("terminated_by"))
@@ -226,7 +231,8 @@ def make_env(
     reports ``is_success`` for evaluation; a step on which the env ends the episode (a safety
     stop, such as ``beside_socket``) gets no reward. (Ending on the ground truth would cut
     episodes at the exact moment the plug reaches the success depth, before the classifiers see
-    it in.)"""
+    it in.) With ``audit_dir`` the env is wrapped in :class:`RewardAudit` (rewarded frames there
+    with vision, ``episode_ends.csv`` beside it either way)."""
     if config.vision:
         from reward_vision import VisualRewardWrapper
 
@@ -237,7 +243,8 @@ def make_env(
             camera, ensemble, terminate_on_success=True, env_terminates_on_failure=True
         )
         return visual if audit_dir is None else RewardAudit(visual, camera, audit_dir)
-    return _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
+    state = _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
+    return state if audit_dir is None else RewardAudit(state, None, audit_dir)
 
 
 class _StateOnly(gym.ObservationWrapper):
@@ -317,7 +324,7 @@ def agent_stage(
     out = paths.agent
     resume = (out / "checkpoint.pt").exists()
     agent = agent_config(config)
-    env = make_env(config, ensemble, audit_dir=out / "rewarded_frames" if config.vision else None)
+    env = make_env(config, ensemble, audit_dir=out / "rewarded_frames")
     log(
         ("resuming" if resume else "training") + f" EDRIAD for {agent.total_env_steps} env steps "
         f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"

@@ -91,6 +91,22 @@ def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
     env.close()
 
 
+def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
+    env = make_env(PipelineConfig(env_id="PegInsertFixed-v0", vision=False),
+                   audit_dir=tmp_path / "agent" / "rewarded_frames")  # fmt: skip
+    assert env.observation_space.shape == (24,)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, reward, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
+        done = terminated or truncated
+    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
+        (end,) = list(csv.DictReader(f))
+    assert end["episode"] == "0" and end["ended_by"] == "time_limit" and end["steps"] == "40"
+    assert not (tmp_path / "agent" / "rewarded_frames").exists()  # no camera, no frames
+    env.close()
+
+
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     config = PipelineConfig(env_id="PegInsertFixed-v0")
     dataset = demos_stage(RunPaths(tiny_run), config)
