@@ -1,0 +1,105 @@
+"""Where does a saved policy put the plug? Greedy rollouts, each summed up: how large its actions
+are, when the tip first reaches the socket's face height and how far from the hole's axis it is
+then, how deep it got and how the episode ended.
+
+    python examples/landing_audit.py runs/experiments/peg_fixed_state/trials/edriad-seed0/agent \\
+        --env PegInsertFixed-v0 --episodes 8
+    python examples/landing_audit.py <trial>/agent --env PegInsertRandom-v0 \\
+        --models <experiment>/shared/PegInsertRandom-v0-vision/reward_models
+
+A policy that dives (large actions, at the face within a few steps, far off the axis, ended by
+a safety stop) is told from one that comes down slowly and rests on the rim (a millimetre or two
+off, ended by the time limit) or inserts. Without ``--models`` the policy is the state-only
+agent's; with them, the agent that also sees the classifiers' features.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from pipeline import PipelineConfig, make_env  # noqa: E402
+
+import edriad_agent  # noqa: E402
+
+#: Depth (m, positive into the bore) from which the tip counts as at the face's height.
+FACE_DEPTH = -0.001
+
+
+def rollout(policy, env, seed: int) -> dict:
+    """One greedy episode, summed up (distances in mm)."""
+    base = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
+    while not done:
+        action = policy.agent_action(obs)
+        sizes.append(float(np.abs(action).mean()))
+        env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0)).astype(np.float32)
+        obs, _, terminated, truncated, info = env.step(env_action)
+        steps += 1
+        done = terminated or truncated
+        deepest = max(deepest, float(info["insertion_depth"]))
+        if landed is None and info["insertion_depth"] > FACE_DEPTH:
+            tip, _ = base.plug_tip()
+            opening, frame = base.socket_frame()
+            local = frame.T @ (tip - opening)
+            landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
+    return {
+        "steps": steps,
+        "inserted": bool(info["is_success"]),
+        "ended_by": info.get("terminated_by") or ("time_limit" if truncated else "reward"),
+        "mean_action": float(np.mean(sizes)),
+        "at_face_step": landed,
+        "off_axis_mm": off_axis,
+        "deepest_mm": 1000.0 * deepest,
+    }
+
+
+def audit(policy, env, episodes: int, seed: int) -> list[dict]:
+    return [rollout(policy, env, seed + i) for i in range(episodes)]
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = [
+        "| episode | steps | inserted | ended by | mean \\|a\\| | at the face by step "
+        "| off the axis there (mm) | deepest (mm) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for i, r in enumerate(rows):
+        face = "-" if r["at_face_step"] is None else str(r["at_face_step"])
+        off = "-" if r["off_axis_mm"] is None else f"{r['off_axis_mm']:.1f}"
+        lines.append(
+            f"| {i} | {r['steps']} | {'yes' if r['inserted'] else 'no'} | {r['ended_by']} | "
+            f"{r['mean_action']:.2f} | {face} | {off} | {r['deepest_mm']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path, help="a checkpoint file, or the agent folder")
+    parser.add_argument("--env", default="PegInsertFixed-v0")
+    parser.add_argument("--models", type=Path, help="reward models (the vision agent's)")
+    parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--seed", type=int, default=20_000, help="first reset seed")
+    args = parser.parse_args(argv)
+    ensemble = None
+    if args.models is not None:
+        from reward_vision import RewardEnsemble
+
+        ensemble = RewardEnsemble.load(args.models)
+    config = PipelineConfig(env_id=args.env, vision=ensemble is not None)
+    env = make_env(config, ensemble)
+    policy = edriad_agent.load_policy(args.checkpoint, env)
+    print(f"{args.checkpoint} on {args.env}, seeds {args.seed}+\n")
+    print(markdown(audit(policy, env, args.episodes, args.seed)))
+    env.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,46 @@
+"""examples/landing_audit.py: where a saved policy puts the plug, on a state-only pipeline run."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+
+import landing_audit  # noqa: E402
+from pipeline import PipelineConfig, RunPaths, make_env, run_pipeline  # noqa: E402
+
+import edriad_agent  # noqa: E402
+
+
+def test_audit_of_a_state_only_run(tmp_path, capsys):
+    agent = edriad_agent.fast().replace(total_env_steps=40, pretrain_updates=10, progress_bar=False)
+    config = PipelineConfig(env_id="PegInsertFixed-v0", vision=False, positive=2, negative=1,
+                            eval_episodes=1, agent=agent)  # fmt: skip
+    paths = RunPaths(tmp_path)
+    run_pipeline(paths, config)
+    env = make_env(config)
+    policy = edriad_agent.load_policy(paths.agent, env)
+    rows = landing_audit.audit(policy, env, episodes=2, seed=5)
+    assert len(rows) == 2
+    for r in rows:
+        assert 1 <= r["steps"] <= 40
+        assert r["ended_by"] in {"success", "time_limit", "workspace", "orientation",
+                                 "beside_socket", "unstable"}  # fmt: skip
+        assert 0.0 <= r["mean_action"] <= 1.0
+        assert r["inserted"] == (r["ended_by"] == "success")
+        assert r["inserted"] <= (r["deepest_mm"] >= 15.0)
+        if r["at_face_step"] is None:
+            assert r["off_axis_mm"] is None and r["deepest_mm"] <= -1.0
+        else:
+            assert 1 <= r["at_face_step"] <= r["steps"] and r["off_axis_mm"] >= 0.0
+    # the same seed gives the same episode (a greedy policy, a seeded reset)
+    assert landing_audit.rollout(policy, env, 5) == rows[0]
+    assert "| 0 | " in landing_audit.markdown(rows)
+    landing_audit.main([str(paths.agent), "--episodes", "1"])
+    assert "at the face by step" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError):
+        landing_audit.main([str(tmp_path / "nowhere")])
+    env.close()
