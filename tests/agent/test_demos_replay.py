@@ -106,6 +106,18 @@ def test_normalizer_groups_offsets_and_scales():
     np.testing.assert_allclose(default(obs).std(0), 1.0, rtol=1e-4)
 
 
+def test_normalizer_clips_when_asked_and_keeps_it_in_its_state():
+    obs = np.array([[0.0, 1.0], [2.0, -1.0], [1.0, 0.0]])
+    norm = ObservationNormalizer.from_observations(obs, clip=0.5)
+    x = norm(np.array([[100.0, -100.0], [1.0, 0.0]]))
+    np.testing.assert_array_equal(x[0], [0.5, -0.5])  # far outside the demos: clipped
+    np.testing.assert_allclose(x[1], ObservationNormalizer.from_observations(obs)([1.0, 0.0]))
+    again = ObservationNormalizer.from_state_dict(norm.state_dict())
+    assert again.clip == 0.5 and ObservationNormalizer.identity(2, 3.0)([9.0, -1.0])[0] == 3.0
+    with pytest.raises(ValueError, match="clip must be positive"):
+        ObservationNormalizer(np.zeros(2), np.ones(2), clip=0.0)
+
+
 def test_replay_grows_samples_uniformly_and_round_trips():
     rb = ReplayBuffer(3, 2, initial_capacity=2)
     for i in range(100):

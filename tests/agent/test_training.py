@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 import torch
 
-from edriad_agent import VARIANTS, DemoEpisode, Trainer, evaluate, fast, with_variant
+from edriad_agent import (
+    VARIANTS,
+    DemoEpisode,
+    Trainer,
+    evaluate,
+    fast,
+    load_policy,
+    with_variant,
+)
 from edriad_agent.checkpoint import load_checkpoint
 from edriad_agent.metrics import EPISODE_FIELDS, read_csv
 
@@ -238,6 +246,27 @@ def test_truncated_steps_bootstrap_unless_switched_off(bootstrap):
     terminal = trainer.replay.field("terminated")
     assert len(terminal) == n_demo + 30
     assert terminal[n_demo:].sum() == terminal[-1] == (0 if bootstrap else 1)
+
+
+def test_obs_clip_bounds_what_actor_and_critic_see(tmp_path):
+    """With ``obs_clip`` the learner's inputs and the acting policy's agree, and an observation
+    far outside the demonstrations moves neither network further than the clip allows."""
+    config = fast().replace(total_env_steps=20, pretrain_updates=5, progress_bar=False,
+                            obs_clip=2.0)  # fmt: skip
+    trainer = Trainer(make_env(), config, scripted_demos(2, 1), tmp_path)
+    trainer.train()
+    learner, policy = trainer.learner, trainer.policy
+    far = np.full(trainer.obs_dim, 1e6, np.float32)
+    at_clip = trainer.normalizer.offset + 2.0 * trainer.normalizer.scale
+    normalised = learner.normalize(torch.from_numpy(np.stack([far, at_clip])))
+    assert torch.allclose(normalised[0], normalised[1]) and normalised.abs().max() == 2.0
+    np.testing.assert_allclose(policy.agent_action(far), policy.agent_action(at_clip))
+    reloaded = load_checkpoint(tmp_path)
+    assert reloaded["normalizer"]["clip"] == 2.0
+    saved_policy = load_policy(tmp_path, make_env())
+    np.testing.assert_allclose(saved_policy.agent_action(far), policy.agent_action(far))
+    with pytest.raises(ValueError, match="obs_clip"):
+        fast().replace(obs_clip=-1.0)
 
 
 def test_episode_row_compares_q_with_the_return():

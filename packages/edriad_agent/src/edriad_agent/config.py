@@ -125,6 +125,11 @@ class EDRIADConfig:
     obs_offset_groups: tuple[bool, ...] | None = None
     """Per group: subtract the demonstrations' per-dimension mean (the paper offsets positions
     only, e.g. (True, False, False, True, False)). ``None``: offset every group."""
+    obs_clip: float | None = None
+    """Not in the paper: clip the normalised observation to [-obs_clip, obs_clip] (as SB3's
+    ``VecNormalize(clip_obs=...)``). The scales come from the demonstrations; an agent pressing
+    on the socket feels contact torques tens to hundreds of those scales large, inputs that
+    drive the critic's ReLU units dead. ``None``: no clipping (the paper's)."""
 
     # --- Variants and ablations (Experiments) -----------------------------------------------
     use_bc: bool = True
@@ -174,6 +179,8 @@ class EDRIADConfig:
             raise ValueError("batch_size, target_update_period must be >= 1, updates >= 0")
         if not 0.0 <= self.demo_weight_floor <= 1.0:
             raise ValueError(f"demo_weight_floor must be in [0, 1], got {self.demo_weight_floor}")
+        if self.obs_clip is not None and not self.obs_clip > 0.0:
+            raise ValueError(f"obs_clip must be positive (or None), got {self.obs_clip}")
         if self.obs_groups is not None:
             self.obs_groups = tuple(int(g) for g in self.obs_groups)
             if any(g < 1 for g in self.obs_groups):

@@ -161,7 +161,9 @@ class Learner:
 
     # -- helpers -------------------------------------------------------------------------------
     def normalize(self, obs: Tensor) -> Tensor:
-        return (obs - self.obs_offset) * self.obs_inv_scale
+        x = (obs - self.obs_offset) * self.obs_inv_scale
+        clip = self.config.obs_clip
+        return x if clip is None else x.clamp_(-clip, clip)
 
     def weights(self, env_steps: int) -> tuple[float, float]:
         """(demo loss weight, actor-critic weight) at S = ``env_steps``, with the switches."""

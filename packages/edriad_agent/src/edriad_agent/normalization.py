@@ -10,8 +10,9 @@ observation is split into consecutive input groups (``obs_groups``, e.g. (7, 7, 
   and all demonstration observations (the group's standard deviation when offset), floored at
   ``min_scale``.
 
-``normalized = (x - offset) / scale``. Default: one group per dimension, every group offset
-(per-dimension standardisation).
+``normalized = (x - offset) / scale``, clipped to ``[-clip, clip]`` when ``clip`` is set (not in
+the paper; ``EDRIADConfig.obs_clip``). Default: one group per dimension, every group offset
+(per-dimension standardisation), no clipping.
 """
 
 from __future__ import annotations
@@ -22,21 +23,24 @@ import numpy as np
 
 
 class ObservationNormalizer:
-    def __init__(self, offset: np.ndarray, scale: np.ndarray):
+    def __init__(self, offset: np.ndarray, scale: np.ndarray, clip: float | None = None):
         self.offset = np.asarray(offset, dtype=np.float32).copy()
         self.scale = np.asarray(scale, dtype=np.float32).copy()
+        self.clip = None if clip is None else float(clip)
         if self.offset.shape != self.scale.shape or self.offset.ndim != 1:
             raise ValueError("offset and scale must be 1-D arrays of the same length")
         if not np.all(self.scale > 0):
             raise ValueError("scale must be positive")
+        if self.clip is not None and not self.clip > 0:
+            raise ValueError(f"clip must be positive, got {self.clip}")
 
     @property
     def dim(self) -> int:
         return int(self.offset.shape[0])
 
     @classmethod
-    def identity(cls, dim: int) -> ObservationNormalizer:
-        return cls(np.zeros(dim), np.ones(dim))
+    def identity(cls, dim: int, clip: float | None = None) -> ObservationNormalizer:
+        return cls(np.zeros(dim), np.ones(dim), clip)
 
     @classmethod
     def from_observations(
@@ -45,6 +49,7 @@ class ObservationNormalizer:
         groups: Sequence[int] | None = None,
         offset_groups: Sequence[bool] | None = None,
         min_scale: float = 1e-3,
+        clip: float | None = None,
     ) -> ObservationNormalizer:
         obs = np.asarray(observations, dtype=np.float64)
         if obs.ndim != 2 or obs.shape[0] == 0:
@@ -69,14 +74,20 @@ class ObservationNormalizer:
             rms = float(np.sqrt(np.mean((obs[:, sl] - offset[sl]) ** 2)))
             scale[sl] = max(rms, min_scale)
             start += size
-        return cls(offset, scale)
+        return cls(offset, scale, clip)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return ((np.asarray(obs, dtype=np.float32) - self.offset) / self.scale).astype(np.float32)
+        x = (np.asarray(obs, dtype=np.float32) - self.offset) / self.scale
+        if self.clip is not None:
+            x = np.clip(x, -self.clip, self.clip)
+        return x.astype(np.float32)
 
-    def state_dict(self) -> dict[str, np.ndarray]:
-        return {"offset": self.offset.copy(), "scale": self.scale.copy()}
+    def state_dict(self) -> dict:
+        state = {"offset": self.offset.copy(), "scale": self.scale.copy()}
+        if self.clip is not None:
+            state["clip"] = self.clip
+        return state
 
     @classmethod
-    def from_state_dict(cls, state: dict[str, np.ndarray]) -> ObservationNormalizer:
-        return cls(np.asarray(state["offset"]), np.asarray(state["scale"]))
+    def from_state_dict(cls, state: dict) -> ObservationNormalizer:
+        return cls(np.asarray(state["offset"]), np.asarray(state["scale"]), state.get("clip"))

@@ -138,10 +138,10 @@ class Trainer:
         if demos:
             all_obs = np.concatenate([d.observations for d in demos])
             self.normalizer = ObservationNormalizer.from_observations(
-                all_obs, c.obs_groups, c.obs_offset_groups
+                all_obs, c.obs_groups, c.obs_offset_groups, clip=c.obs_clip
             )
         else:
-            self.normalizer = ObservationNormalizer.identity(self.obs_dim)
+            self.normalizer = ObservationNormalizer.identity(self.obs_dim, c.obs_clip)
         self.learner = Learner(
             self.obs_dim, self.act_dim, c,
             torch.from_numpy(self.normalizer.offset), torch.from_numpy(self.normalizer.scale),
