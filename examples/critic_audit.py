@@ -10,8 +10,12 @@ this row's next observation), and computes for every transition the critic's Q(s
 return that actually followed it in its episode, ``G_t = sum_k gamma^k r_{t+k}`` (nothing is
 bootstrapped: an episode that timed out is worth what it collected), and how far the actor now
 is from the action replayed there, ``|pi(s) - a|^2`` in the agent's [-1, 1] units (on positive
-demos that is what L_BC measures). Rows: positive demos, negative demos, and the agent's
-transitions per block of environment steps.
+demos that is what L_BC measures), how large the actor's and the replayed actions are (mean
+|a| per joint, and the share of the actor's outputs within 5 % of the bounds), and how alive
+the critic's ReLU units are (per hidden layer, the share of units active on a row, and of
+units active on none of a part's rows: a critic whose units have died gives nearly the same Q
+everywhere, and the actor then no useful gradient). Rows: positive demos, negative demos, and
+the agent's transitions per block of environment steps.
 
 Q(s, a) values the actor the critic has now, G the behaviour that produced the data, so the two
 may differ honestly where the policy improved; a large positive gap on data whose episodes almost
@@ -54,6 +58,22 @@ def realised_returns(rewards: np.ndarray, ends: np.ndarray, discount: float) -> 
     return g
 
 
+def critic_activity(learner: Learner, obs: torch.Tensor, action: torch.Tensor) -> list[np.ndarray]:
+    """Per hidden layer of the critic, (rows, units) bool: the unit's ReLU output is positive."""
+    h = torch.cat([learner.normalize(obs), action], 1)
+    active = []
+    with torch.no_grad():
+        for layer in learner.critic.layers[:-1]:
+            h = torch.relu(layer(h))
+            active.append((h > 0).numpy())
+    return active
+
+
+def dead_units(active: list[np.ndarray]) -> list[float]:
+    """Per hidden layer, the share of units inactive on every row."""
+    return [float(np.mean(~a.any(0))) for a in active]
+
+
 def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
     config = EDRIADConfig.from_dict(state["config"])
     learner = Learner(state["obs_dim"], state["act_dim"], config)
@@ -61,13 +81,15 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
     replay = ReplayBuffer.from_state_dict(state["replay"])
     obs = torch.from_numpy(replay.field("obs").copy())
     action = torch.from_numpy(replay.field("action").copy())
-    q, pi = [], []
+    q, pi, active = [], [], []
     with torch.no_grad():  # in chunks: the replay may hold many thousand transitions
         for i in range(0, len(replay), batch):
             o, a = obs[i : i + batch], action[i : i + batch]
             q.append(learner.q_value(o, a).numpy())
             pi.append(learner.actor(learner.normalize(o)).numpy())
+            active.append(critic_activity(learner, o, a))
     q, pi, action = np.concatenate(q), np.concatenate(pi), action.numpy()
+    active = [np.concatenate(layer) for layer in zip(*active, strict=True)]
     distance = ((pi - action) ** 2).sum(1)
     ends = episode_ends(replay)
     g = realised_returns(replay.field("reward").astype(np.float64), ends, config.discount)
@@ -97,6 +119,8 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
                 "action_size": float(np.abs(action[sel]).mean()),
                 "actor_size": float(np.abs(pi[sel]).mean()),
                 "actor_saturated": float(np.mean(np.abs(pi[sel]) > 0.95)),
+                "critic_active": [float(a[sel].mean()) for a in active],
+                "critic_dead": dead_units([a[sel] for a in active]),
             }
         )
     return rows
@@ -106,17 +130,23 @@ def markdown(rows: list[dict]) -> str:
     lines = [
         "| replay part | transitions | episodes | rewarded steps | mean Q(s, a) "
         "| mean realised return | Q > return + 0.1 | actor's \\|pi(s) - a\\|^2 "
-        "| mean \\|a\\| | mean \\|pi(s)\\| | \\|pi(s)\\| > 0.95 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| mean \\|a\\| | mean \\|pi(s)\\| | \\|pi(s)\\| > 0.95 "
+        "| critic units active per row, by layer | critic units dead on all these rows |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['group']} | {r['transitions']} | {r['episodes']} | {r['rewarded_steps']} | "
             f"{r['q']:.2f} | {r['realised']:.2f} | {r['overestimated']:.0%} | "
             f"{r['actor_distance']:.2f} | {r['action_size']:.2f} | {r['actor_size']:.2f} | "
-            f"{r['actor_saturated']:.0%} |"
+            f"{r['actor_saturated']:.0%} | {_shares(r['critic_active'])} | "
+            f"{_shares(r['critic_dead'])} |"
         )
     return "\n".join(lines)
+
+
+def _shares(values: list[float]) -> str:
+    return " / ".join(f"{v:.0%}" for v in values)
 
 
 def main() -> None:

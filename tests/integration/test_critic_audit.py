@@ -47,6 +47,17 @@ def test_audit_of_a_checkpoint(tmp_path):
     assert pos["action_size"] == pytest.approx(np.abs(demo_actions).mean(), rel=1e-5)
     assert all(0.0 <= r["actor_saturated"] <= 1.0 for r in rows.values())
     assert all(0.0 <= r["actor_size"] <= 1.0 for r in rows.values())
+    layers = len(config.critic_hidden)
+    assert all(len(r["critic_active"]) == len(r["critic_dead"]) == layers for r in rows.values())
+    assert all(
+        0.0 <= v <= 1.0 for r in rows.values() for v in r["critic_active"] + r["critic_dead"]
+    )
+
     assert "| positive demos | " in critic_audit.markdown(list(rows.values()))
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "nowhere")
+
+
+def test_dead_units_are_those_active_on_no_row():
+    active = [np.array([[True, False, False], [False, False, True]]), np.ones((2, 4), bool)]
+    assert critic_audit.dead_units(active) == [pytest.approx(1 / 3), 0.0]
