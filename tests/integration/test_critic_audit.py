@@ -52,7 +52,6 @@ def test_audit_of_a_checkpoint(tmp_path):
     assert all(
         0.0 <= v <= 1.0 for r in rows.values() for v in r["critic_active"] + r["critic_dead"]
     )
-
     assert "| positive demos | " in critic_audit.markdown(list(rows.values()))
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "nowhere")
