@@ -18,6 +18,7 @@ from edriad_agent import (
 )
 from edriad_agent.checkpoint import load_checkpoint
 from edriad_agent.metrics import EPISODE_FIELDS, read_csv
+from edriad_agent.networks import Critic
 
 from .point_env import make_env, scripted_demos
 
@@ -278,6 +279,17 @@ def test_episode_row_compares_q_with_the_return():
     gamma = config.discount
     expected = gamma ** (row["charts/episode_length"] - 1) * row["charts/episode_return"]
     assert row["charts/discounted_return"] == pytest.approx(expected)  # reward only at the end
+    assert 0.0 < row["values/critic_active_units"] <= 1.0
+
+
+def test_critic_active_units_counts_firing_relus():
+    critic = Critic(3, 1, hidden=(4, 2), num_atoms=5)
+    with torch.no_grad():
+        for layer in critic.layers:
+            layer.weight.zero_()
+        critic.layers[0].bias.copy_(torch.tensor([1.0, -1.0, 1.0, -1.0]))  # half fire
+        critic.layers[1].bias.copy_(torch.tensor([-1.0, -1.0]))  # none fire
+    assert critic.active_units(torch.zeros(6, 3), torch.zeros(6, 1)) == [0.5, 0.0]
 
 
 def test_self_imitation_relabels_rewarded_episodes_only():

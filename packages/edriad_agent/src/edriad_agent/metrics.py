@@ -8,6 +8,9 @@
 - ``charts/discounted_return`` (sum_t gamma^t r_t of the episode) beside
   ``values/q_episode_start``, the critic's Q(s_0, a_0) when the agent took its first action: the
   gap between them is the critic's overestimation on the agent's own episodes.
+- ``values/critic_active_units``: on the episode's own transitions after its learning updates,
+  the share of the critic's ReLU units that fire on a row, in its least active hidden layer; a
+  critic whose units die tends to a constant Q and gives the actor no useful gradient.
 - ``losses/*`` and ``values/q_mean``: means over the learning updates after the episode
   (names in :data:`edriad_agent.learning.METRIC_NAMES`); ``schedule/demo_weight``,
   ``schedule/ac_weight``.
@@ -35,6 +38,7 @@ EPISODE_FIELDS = (
     "charts/reward_per_step",
     "charts/discounted_return",
     "values/q_episode_start",
+    "values/critic_active_units",
     "schedule/demo_weight",
     "schedule/ac_weight",
     *METRIC_NAMES,

@@ -136,6 +136,17 @@ class Critic(nn.Module):
             h = F.relu(layer(h), inplace=True)
         return self._split(self.layers[-1](h))
 
+    @torch.no_grad()
+    def active_units(self, obs: Tensor, action: Tensor) -> list[float]:
+        """Per hidden layer, the mean share of its ReLU units that fire on a row: a critic whose
+        units die (the dormant-neuron failure of value networks) tends to a constant Q."""
+        h = torch.cat([obs, action], dim=-1)
+        shares = []
+        for layer in self.layers[:-1]:
+            h = F.relu(layer(h))
+            shares.append(float((h > 0).float().mean()))
+        return shares
+
     def forward_pair(self, obs: Tensor, action: Tensor, pi: Tensor) -> CriticOutput:
         """Q on ``[(s, a); (s, pi(s))]`` (2B rows) in one pass per layer.
 

@@ -23,7 +23,8 @@ CURVES = {
 DIAGNOSTICS = (
     "losses/critic_td", "losses/classification", "losses/progress", "losses/bc",
     "losses/actor_critic", "values/q_mean", "values/q_episode_start", "charts/discounted_return",
-    "schedule/demo_weight", "schedule/ac_weight", "charts/episode_length",
+    "values/critic_active_units", "schedule/demo_weight", "schedule/ac_weight",
+    "charts/episode_length",
 )  # fmt: skip
 
 

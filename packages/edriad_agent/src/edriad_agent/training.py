@@ -276,6 +276,12 @@ class Trainer:
             self.replay.mark_positive_demo(first_row, len(self.replay))
         losses = self._learn(c.updates_per_step * length)
         w_demo, w_ac = self.learner.weights(self.env_steps)
+        # on the episode's own transitions: no replay sample, so the random stream is untouched
+        episode_obs = torch.from_numpy(self.replay.field("obs")[first_row:].copy())
+        episode_action = torch.from_numpy(self.replay.field("action")[first_row:].copy())
+        active = self.learner.critic.active_units(
+            self.learner.normalize(episode_obs), episode_action
+        )
         row = {
             "env_steps": self.env_steps,
             "episode": self.episodes,
@@ -287,6 +293,7 @@ class Trainer:
             "charts/reward_per_step": self.tracker.reward_per_step,
             "charts/discounted_return": discounted,
             "values/q_episode_start": q_start,
+            "values/critic_active_units": min(active),
             "schedule/demo_weight": w_demo,
             "schedule/ac_weight": w_ac,
         }
