@@ -223,11 +223,15 @@ EXPERIMENTS = {
             slow_actor_floor_0_2={**_FIXED_STATE, "agent_overrides": SLOW_ACTOR_FLOOR},
             obs_clip_5={**_FIXED_STATE, "agent_overrides": {"obs_clip": 5.0}},
             critic_lr_3e_4={**_FIXED_STATE, "agent_overrides": {"critic_lr": 3e-4}},
+            obs_clip_5_critic_lr_3e_4={
+                **_FIXED_STATE,
+                "agent_overrides": {"obs_clip": 5.0, "critic_lr": 3e-4},
+            },
         ),
         "The collapse without perception: the fixed socket, joint state only, ground-truth "
         "reward (the paper's agent collapses there too by ~1000 steps, its critic's ReLU units "
         "dying), the slower actor, inputs clipped at 5 demo scales, a 8x smaller critic "
-        "learning rate.",
+        "learning rate, and both.",
     ),
     "clip_long": Experiment(
         insertion_trial,
