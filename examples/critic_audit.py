@@ -58,17 +58,6 @@ def realised_returns(rewards: np.ndarray, ends: np.ndarray, discount: float) -> 
     return g
 
 
-def critic_activity(learner: Learner, obs: torch.Tensor, action: torch.Tensor) -> list[np.ndarray]:
-    """Per hidden layer of the critic, (rows, units) bool: the unit's ReLU output is positive."""
-    h = torch.cat([learner.normalize(obs), action], 1)
-    active = []
-    with torch.no_grad():
-        for layer in learner.critic.layers[:-1]:
-            h = torch.relu(layer(h))
-            active.append((h > 0).numpy())
-    return active
-
-
 def dead_units(active: list[np.ndarray]) -> list[float]:
     """Per hidden layer, the share of units inactive on every row."""
     return [float(np.mean(~a.any(0))) for a in active]
@@ -87,7 +76,8 @@ def audit(state: dict, block: int = 1000, batch: int = 4096) -> list[dict]:
             o, a = obs[i : i + batch], action[i : i + batch]
             q.append(learner.q_value(o, a).numpy())
             pi.append(learner.actor(learner.normalize(o)).numpy())
-            active.append(critic_activity(learner, o, a))
+            firing = learner.critic.hidden_activity(learner.normalize(o), a)
+            active.append([f.numpy() for f in firing])
     q, pi, action = np.concatenate(q), np.concatenate(pi), action.numpy()
     active = [np.concatenate(layer) for layer in zip(*active, strict=True)]
     distance = ((pi - action) ** 2).sum(1)

@@ -330,8 +330,7 @@ def agent_stage(
         f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"
     )
     trainer = edriad_agent.Trainer(env, agent, None if resume else demos, out, resume=resume)
-    if isinstance(env, RewardAudit):
-        env.resume_at(trainer.episodes)
+    env.resume_at(trainer.episodes)
     if not resume:
         # Keep the pretrained start, to show how far interaction takes the policy from it.
         trainer.pretrain()

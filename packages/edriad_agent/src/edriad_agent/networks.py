@@ -137,15 +137,19 @@ class Critic(nn.Module):
         return self._split(self.layers[-1](h))
 
     @torch.no_grad()
+    def hidden_activity(self, obs: Tensor, action: Tensor) -> list[Tensor]:
+        """Per hidden layer, (rows, units) bool: which ReLU units fire on each row."""
+        h = torch.cat([obs, action], dim=-1)
+        firing = []
+        for layer in self.layers[:-1]:
+            h = F.relu(layer(h))
+            firing.append(h > 0)
+        return firing
+
     def active_units(self, obs: Tensor, action: Tensor) -> list[float]:
         """Per hidden layer, the mean share of its ReLU units that fire on a row: a critic whose
         units die (the dormant-neuron failure of value networks) tends to a constant Q."""
-        h = torch.cat([obs, action], dim=-1)
-        shares = []
-        for layer in self.layers[:-1]:
-            h = F.relu(layer(h))
-            shares.append(float((h > 0).float().mean()))
-        return shares
+        return [float(f.float().mean()) for f in self.hidden_activity(obs, action)]
 
     def forward_pair(self, obs: Tensor, action: Tensor, pi: Tensor) -> CriticOutput:
         """Q on ``[(s, a); (s, pi(s))]`` (2B rows) in one pass per layer.
