@@ -227,11 +227,17 @@ EXPERIMENTS = {
                 **_FIXED_STATE,
                 "agent_overrides": {"obs_clip": 5.0, "critic_lr": 3e-4},
             },
+            critic_layer_norm={**_FIXED_STATE, "agent_overrides": {"critic_layer_norm": True}},
+            slow_actor_critic_layer_norm={
+                **_FIXED_STATE,
+                "agent_overrides": {**SLOW_ACTOR_FLOOR, "critic_layer_norm": True},
+            },
         ),
         "The collapse without perception: the fixed socket, joint state only, ground-truth "
         "reward (the paper's agent collapses there too by ~1000 steps, its critic's ReLU units "
         "dying), the slower actor, inputs clipped at 5 demo scales, a 8x smaller critic "
-        "learning rate, and both.",
+        "learning rate, and both; a critic with LayerNorm (RLPD's remedy for extrapolating to "
+        "unseen actions), alone and under the slower actor.",
     ),
     "clip_long": Experiment(
         insertion_trial,

@@ -8,6 +8,7 @@ import torch
 
 from edriad_agent import Learner, ReplayBuffer, fast
 from edriad_agent.losses import bc_loss, classification_loss, progress_loss
+from edriad_agent.networks import Critic
 
 from .reference import NaiveLearner
 
@@ -287,3 +288,42 @@ def _target(learner, batch):
         return categorical_projection(
             torch.softmax(z, -1), batch.reward, 0.95 * (1 - batch.terminated), learner.atoms
         )
+
+
+def test_layer_norm_critic_pair_pass_keeps_the_split_and_bounds_extrapolation():
+    torch.manual_seed(4)
+    critic = Critic(OBS, ACT, hidden=(16, 12, 8), num_atoms=7, layer_norm=True)
+    obs, action = torch.randn(6, OBS), torch.rand(6, ACT) * 2 - 1
+    pi = (torch.rand(6, ACT) * 2 - 1).requires_grad_(True)
+    out = critic.forward_pair(obs, action, pi)
+    (out.value[:6].square().sum() + out.value[6:].sum()).backward()
+    paired = grads(critic)
+    critic.zero_grad()
+    critic(obs, action).value.square().sum().backward()  # the critic learns from (s, a) only
+    for g, ref in zip(paired, grads(critic), strict=True):
+        torch.testing.assert_close(g, ref)
+    pi_ref = pi.detach().clone().requires_grad_(True)
+    critic(obs, pi_ref).value.sum().backward()
+    torch.testing.assert_close(pi.grad, pi_ref.grad)
+    # an action a thousand times outside the data: the output stays bounded by the last layer
+    last = critic.layers[-1]
+    bound = torch.linalg.matrix_norm(last.weight, 2) * 8**0.5 + last.bias.norm()
+    with torch.no_grad():
+        far = critic(obs, action * 1000).value
+        plain = Critic(OBS, ACT, hidden=(16, 12, 8), num_atoms=7)
+        plain.load_state_dict(critic.state_dict())
+        plain_far = plain(obs, action * 1000).value
+    assert far.norm(dim=1).max() <= bound + 1e-4
+    assert plain_far.norm(dim=1).max() > 3 * bound  # the plain critic grows with the action
+    assert all(f.any(dim=1).all() for f in critic.hidden_activity(obs, action * 1000))
+
+
+def test_layer_norm_learner_updates_through_autograd():
+    learner = make_learner(critic_layer_norm=True)
+    assert learner.critic.layer_norm and not learner._fused
+    rb, rng = make_replay(), np.random.default_rng(5)
+    before = [p.clone() for p in learner.critic.parameters()]
+    for _ in range(3):
+        vec = learner.update(rb.sample(64, rng), env_steps=300)
+    assert torch.isfinite(vec).all()
+    assert any((a != b).any() for a, b in zip(before, learner.critic.parameters(), strict=True))

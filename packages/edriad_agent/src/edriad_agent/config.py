@@ -108,6 +108,13 @@ class EDRIADConfig:
     that builds up when the actor climbs the critic's errors; costs a second critic per update
     (and the autograd path instead of ``fused.py``)."""
 
+    critic_layer_norm: bool = False
+    """Not in the paper: normalise each of the critic's hidden pre-activations over its units
+    (LayerNorm without a learned scale and shift) before the ReLU, as RLPD (Ball et al. 2023)
+    does for learning fast from prior data. It bounds what the critic can extrapolate to
+    actions far from its data, and no row can have all of a layer's units off. Costs the
+    autograd path instead of ``fused.py``."""
+
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"
     """Exploration noise added to the actor's action while training: ``gaussian`` (i.i.d. per

@@ -119,7 +119,12 @@ class Learner:
             tune_cpu_allocator()
         self.actor = Actor(obs_dim, act_dim, config.actor_hidden)
         self.critic = Critic(
-            obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional
+            obs_dim,
+            act_dim,
+            config.critic_hidden,
+            config.num_atoms,
+            config.distributional,
+            config.critic_layer_norm,
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
@@ -127,7 +132,12 @@ class Learner:
         self.critic2 = self.target_critic2 = self.critic2_opt = None
         if config.clipped_double_q:
             self.critic2 = Critic(
-                obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional
+                obs_dim,
+                act_dim,
+                config.critic_hidden,
+                config.num_atoms,
+                config.distributional,
+                config.critic_layer_norm,
             )
             self.target_critic2 = copy.deepcopy(self.critic2).requires_grad_(False)
         # each network's parameters (and gradients) are views into one flat buffer, so the
@@ -150,6 +160,7 @@ class Learner:
             and config.distributional
             and not config.bc_only
             and not config.clipped_double_q
+            and not config.critic_layer_norm
         )
         self.atoms = torch.linspace(config.v_min, config.v_max, config.num_atoms)
         offset = torch.zeros(obs_dim) if obs_offset is None else torch.as_tensor(obs_offset)

@@ -10,7 +10,9 @@ softmax is the distribution of Q over bins evenly spaced on [v_min, v_max] = [0,
 extra outputs read from the same last hidden layer: the demonstration-classification logit C^c and
 the episode-progress estimate C^p (linear). The three heads share one weight matrix so that the
 last layer is a single matmul; each head's rows get gradient only from its own loss. With
-``distributional=False`` (the plain-TD ablation) the value head is one scalar Q.
+``distributional=False`` (the plain-TD ablation) the value head is one scalar Q. With
+``layer_norm`` (not in the paper) each hidden pre-activation is normalised over its units, without
+a learned scale and shift, before the ReLU.
 """
 
 from __future__ import annotations
@@ -120,11 +122,20 @@ class Critic(nn.Module):
         hidden: tuple[int, ...] = (800, 600, 60),
         num_atoms: int = 60,
         distributional: bool = True,
+        layer_norm: bool = False,
     ):
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.value_dim = num_atoms if distributional else 1
+        self.layer_norm = layer_norm
         self.layers = _mlp([obs_dim + act_dim, *hidden, self.value_dim + 2])
+
+    def _activate(self, h: Tensor) -> Tensor:
+        """A hidden layer's nonlinearity: [LayerNorm, then] ReLU. LayerNorm has no parameters
+        here and works row by row, so the split passes of ``forward_pair`` stay valid."""
+        if self.layer_norm:
+            h = F.layer_norm(h, h.shape[-1:])
+        return F.relu(h, inplace=True)
 
     def _split(self, out: Tensor) -> CriticOutput:
         v = self.value_dim
@@ -133,7 +144,7 @@ class Critic(nn.Module):
     def forward(self, obs: Tensor, action: Tensor) -> CriticOutput:
         h = torch.cat([obs, action], dim=-1)
         for layer in self.layers[:-1]:
-            h = F.relu(layer(h), inplace=True)
+            h = self._activate(layer(h))
         return self._split(self.layers[-1](h))
 
     @torch.no_grad()
@@ -142,7 +153,7 @@ class Critic(nn.Module):
         h = torch.cat([obs, action], dim=-1)
         firing = []
         for layer in self.layers[:-1]:
-            h = F.relu(layer(h))
+            h = self._activate(layer(h))
             firing.append(h > 0)
         return firing
 
@@ -159,12 +170,12 @@ class Critic(nn.Module):
         """
         n = obs.shape[0]
         first = self.layers[0]
-        h = F.relu(_SharedObsInput.apply(obs, action, pi, first.weight, first.bias), inplace=True)
+        h = self._activate(_SharedObsInput.apply(obs, action, pi, first.weight, first.bias))
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers[1:], start=1):
             h = _SplitLinear.apply(h, layer.weight, layer.bias, n)
             if i < last:
-                h = F.relu(h, inplace=True)
+                h = self._activate(h)
         return self._split(h)
 
 
