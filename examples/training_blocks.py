@@ -4,8 +4,9 @@
 
 Reads ``agent/metrics.csv`` of each run folder given (or a metrics.csv itself) and counts, per
 block of ``--block`` env steps (an episode counts in the block where it ended): training
-episodes; ground-truth insertions (``charts/episode_success``); episodes the visual reward paid
-(``charts/episode_return > 0``) and how many of those were real insertions; safety stops (the
+episodes; ground-truth insertions (``charts/episode_success``); episodes the reward paid
+(``charts/episode_return > 0``: the visual reward, or the ground truth in a state-only run) and
+how many of those were real insertions; safety stops (the
 episode ended before the time limit without reward: with the pipeline's
 ``terminate_on_success=False`` nothing else ends an episode early); and, where the run logged
 them, the critic's mean Q(s_0, a_0) beside the mean discounted return the episodes got. Where
@@ -28,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pipeline import read_metrics  # noqa: E402
 
 HEADER = (
-    "| env steps | episodes | inserted | visually rewarded | of those inserted | safety stops "
+    "| env steps | episodes | inserted | rewarded | of those inserted | safety stops "
     "| mean Q(s0, a0) | mean discounted return |\n|---|---|---|---|---|---|---|---|"
 )
 
