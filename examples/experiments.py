@@ -130,6 +130,16 @@ EXPERIMENTS = {
         ),
         "The headline protocol (6000 steps) with the slower actor and the demo-weight floor.",
     ),
+    "peg_random_layer_norm": Experiment(
+        insertion_trial,
+        _peg_against_paper(
+            steps=6000,
+            critic_layer_norm={"critic_layer_norm": True},
+            slow_actor_critic_layer_norm={**SLOW_ACTOR_FLOOR, "critic_layer_norm": True},
+        ),
+        "The headline protocol (6000 steps) with a LayerNorm critic (not in the paper), alone and "
+        "under the slower actor, beside the paper's agent (on the fixed socket: peg_fixed_state).",
+    ),
     "clip_random": Experiment(
         insertion_trial,
         _grid(edriad={"env_id": "ClipInsertRandom-v0"}),
