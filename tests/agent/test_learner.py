@@ -179,7 +179,12 @@ def test_bfloat16_update_is_close_to_float32():
 
 @pytest.mark.parametrize(
     "changes",
-    [{}, {"use_bc": False}, {"use_classification": False, "use_progress": False}],
+    [
+        {},
+        {"use_bc": False},
+        {"use_classification": False, "use_progress": False},
+        {"critic_layer_norm": True},
+    ],
 )
 def test_hand_written_backward_equals_autograd(changes):
     from edriad_agent.fused import fused_update_gradients
@@ -194,8 +199,8 @@ def test_hand_written_backward_equals_autograd(changes):
     vec_fused = fused_update_gradients(learner, batch, w_demo, w_ac)
     fused = grads(learner.actor) + grads(learner.critic)
     torch.testing.assert_close(vec_fused, vec_auto, atol=1e-6, rtol=1e-5)
-    for a, f in zip(auto, fused, strict=True):
-        torch.testing.assert_close(f, a, atol=1e-7, rtol=1e-4)
+    for a, f in zip(auto, fused, strict=True):  # float rounding, relative to the tensor's size
+        torch.testing.assert_close(f, a, atol=1e-6 * float(a.abs().max()), rtol=1e-4)
 
 
 def test_update_survives_callers_zero_grad_set_to_none():
@@ -318,9 +323,9 @@ def test_layer_norm_critic_pair_pass_keeps_the_split_and_bounds_extrapolation():
     assert all(f.any(dim=1).all() for f in critic.hidden_activity(obs, action * 1000))
 
 
-def test_layer_norm_learner_updates_through_autograd():
+def test_layer_norm_learner_updates_with_the_hand_written_backward():
     learner = make_learner(critic_layer_norm=True)
-    assert learner.critic.layer_norm and not learner._fused
+    assert learner.critic.layer_norm and learner._fused
     rb, rng = make_replay(), np.random.default_rng(5)
     before = [p.clone() for p in learner.critic.parameters()]
     for _ in range(3):

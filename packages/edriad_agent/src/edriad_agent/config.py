@@ -112,8 +112,7 @@ class EDRIADConfig:
     """Not in the paper: normalise each of the critic's hidden pre-activations over its units
     (LayerNorm without a learned scale and shift) before the ReLU, as RLPD (Ball et al. 2023)
     does for learning fast from prior data. It bounds what the critic can extrapolate to
-    actions far from its data, and no row can have all of a layer's units off. Costs the
-    autograd path instead of ``fused.py``."""
+    actions far from its data, and no row can have all of a layer's units off."""
 
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"

@@ -6,7 +6,8 @@ rounding); it only removes the autograd engine's bookkeeping and computes nothin
 needed: the critic's weight gradients from the (s, a) half of the stacked batch only, the input
 gradient of the critic's first layer for the action columns of the (s, pi(s)) half only, no input
 gradient into the observations. Gradients are written straight into the parameters' ``.grad``
-buffers (``out=``).
+buffers (``out=``). A critic with ``layer_norm`` (no learned scale and shift) is covered: below
+each of its ReLUs the gradient passes LayerNorm's backward, row by row.
 
 Gradients of the losses with respect to the critic's outputs (B = batch size):
 
@@ -36,11 +37,36 @@ def _through_relu(g: Tensor, weight: Tensor, h: Tensor) -> Tensor:
     return _relu_backward_(g, h, 0.0, grad_input=g)
 
 
-def _mlp_forward(layers, x: Tensor, keep: list[Tensor] | None = None) -> Tensor:
+#: LayerNorm's epsilon, as ``torch.nn.functional.layer_norm``'s default (what ``Critic`` uses).
+_LN_EPS = 1e-5
+
+
+def _activate(pre: Tensor, layer_norm: bool, norms: list | None = None) -> Tensor:
+    """[LayerNorm, then] ReLU, in place where it can be; ``norms`` collects what LayerNorm's
+    backward needs per layer (its input, row means and 1 / std)."""
+    if not layer_norm:
+        return pre.clamp_min_(0.0)
+    out, mean, rstd = torch.native_layer_norm(pre, pre.shape[-1:], None, None, _LN_EPS)
+    if norms is not None:
+        norms.append((pre, mean, rstd))
+    return out.clamp_min_(0.0)
+
+
+def _through_layer_norm(g: Tensor, pre: Tensor, mean: Tensor, rstd: Tensor) -> Tensor:
+    """Gradient below a LayerNorm without affine from the gradient ``g`` above it (ATen's own
+    kernel, the one autograd calls)."""
+    return torch.ops.aten.native_layer_norm_backward(
+        g, pre, pre.shape[-1:], mean, rstd, None, None, [True, False, False]
+    )[0]
+
+
+def _mlp_forward(
+    layers, x: Tensor, keep: list[Tensor] | None = None, layer_norm: bool = False
+) -> Tensor:
     """ReLU MLP without the output nonlinearity; ``keep`` collects the hidden activations."""
     h = x
     for layer in layers[:-1]:
-        h = torch.addmm(layer.bias, h, layer.weight.t()).clamp_min_(0.0)
+        h = _activate(torch.addmm(layer.bias, h, layer.weight.t()), layer_norm)
         if keep is not None:
             keep.append(h)
     last = layers[-1]
@@ -62,7 +88,10 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
 
     # target distribution
     next_action = torch.tanh(_mlp_forward(learner.target_actor.layers, next_obs))
-    next_out = _mlp_forward(learner.target_critic.layers, torch.cat([next_obs, next_action], 1))
+    ln = critic.layer_norm
+    next_out = _mlp_forward(
+        learner.target_critic.layers, torch.cat([next_obs, next_action], 1), layer_norm=ln
+    )
     next_probs = F.softmax(next_out[:, :num_atoms], dim=-1)
     discounts = c.discount * (1.0 - batch.terminated)
     target = losses.categorical_projection(next_probs, batch.reward, discounts, atoms)
@@ -78,10 +107,11 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
     z = base.new_empty((2 * n, first.weight.shape[0]))
     torch.addmm(base, action, w_act.t(), out=z[:n])
     torch.addmm(base, pi, w_act.t(), out=z[n:])
-    z.clamp_min_(0.0)
+    norms: list[tuple[Tensor, Tensor, Tensor]] = []
+    z = _activate(z, ln, norms)
     critic_acts = [z]
     for layer in critic.layers[1:-1]:
-        z = torch.addmm(layer.bias, z, layer.weight.t()).clamp_min_(0.0)
+        z = _activate(torch.addmm(layer.bias, z, layer.weight.t()), ln, norms)
         critic_acts.append(z)
     last = critic.layers[-1]
     out = torch.addmm(last.bias, z, last.weight.t())
@@ -119,6 +149,8 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
         torch.mm(g[:n].t(), h[:n], out=layer.weight.grad)
         torch.sum(g[:n], 0, out=layer.bias.grad)
         g = _through_relu(g, layer.weight, h)
+        if ln:
+            g = _through_layer_norm(g, *norms[i - 1])
     torch.mm(g[:n].t(), torch.cat([obs, action], 1), out=first.weight.grad)
     torch.sum(g[:n], 0, out=first.bias.grad)
     dpi = g[n:].mm(w_act)

@@ -160,7 +160,6 @@ class Learner:
             and config.distributional
             and not config.bc_only
             and not config.clipped_double_q
-            and not config.critic_layer_norm
         )
         self.atoms = torch.linspace(config.v_min, config.v_max, config.num_atoms)
         offset = torch.zeros(obs_dim) if obs_offset is None else torch.as_tensor(obs_offset)
