@@ -118,27 +118,20 @@ class Learner:
         if config.tune_allocator:
             tune_cpu_allocator()
         self.actor = Actor(obs_dim, act_dim, config.actor_hidden)
-        self.critic = Critic(
-            obs_dim,
-            act_dim,
-            config.critic_hidden,
-            config.num_atoms,
-            config.distributional,
-            config.critic_layer_norm,
-        )
+
+        def new_critic() -> Critic:
+            return Critic(
+                obs_dim, act_dim, config.critic_hidden, config.num_atoms, config.distributional,
+                config.critic_layer_norm,
+            )  # fmt: skip
+
+        self.critic = new_critic()
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
         # the second critic of clipped double Q: its own initial weights, target and optimiser
         self.critic2 = self.target_critic2 = self.critic2_opt = None
         if config.clipped_double_q:
-            self.critic2 = Critic(
-                obs_dim,
-                act_dim,
-                config.critic_hidden,
-                config.num_atoms,
-                config.distributional,
-                config.critic_layer_norm,
-            )
+            self.critic2 = new_critic()
             self.target_critic2 = copy.deepcopy(self.critic2).requires_grad_(False)
         # each network's parameters (and gradients) are views into one flat buffer, so the
         # optimiser and the target copies are one kernel each
