@@ -6,6 +6,7 @@ than the paper's 6000) so that the whole job fits in about half an hour on a 2-c
 this task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD).
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps 1000]
+        [--critic-layer-norm]
 
 An interrupted run continues when given the same --out.
 """
@@ -51,10 +52,17 @@ def main(argv: list[str] | None = None) -> int:
         "--preset", choices=sorted(edriad_agent.PRESETS), default="paper",
         help="agent hyperparameters: the paper's, or small networks for a quick check",
     )  # fmt: skip
+    parser.add_argument(
+        "--critic-layer-norm", action="store_true",
+        help="not in the paper: a LayerNorm critic (docs/RESULTS.md: it stops the collapse)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
     preset = edriad_agent.PRESETS[args.preset]()
-    agent = dataclasses.replace(preset, total_env_steps=args.env_steps, noise_std=args.noise_std)
+    agent = dataclasses.replace(
+        preset, total_env_steps=args.env_steps, noise_std=args.noise_std,
+        critic_layer_norm=args.critic_layer_norm,
+    )  # fmt: skip
     config = PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,
         reward_steps=args.reward_steps, eval_episodes=args.eval_episodes, seed=args.seed,
