@@ -199,8 +199,10 @@ def test_hand_written_backward_equals_autograd(changes):
     vec_fused = fused_update_gradients(learner, batch, w_demo, w_ac)
     fused = grads(learner.actor) + grads(learner.critic)
     torch.testing.assert_close(vec_fused, vec_auto, atol=1e-6, rtol=1e-5)
-    for a, f in zip(auto, fused, strict=True):  # float rounding, relative to the tensor's size
-        torch.testing.assert_close(f, a, atol=1e-6 * float(a.abs().max()), rtol=1e-4)
+    for a, f in zip(auto, fused, strict=True):
+        # float rounding; LayerNorm's 1/std amplifies it, so there relative to the tensor's size
+        atol = 1e-6 * float(a.abs().max()) if changes.get("critic_layer_norm") else 1e-7
+        torch.testing.assert_close(f, a, atol=atol, rtol=1e-4)
 
 
 def test_update_survives_callers_zero_grad_set_to_none():
