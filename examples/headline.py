@@ -3,15 +3,19 @@ them and ``docs/RESULTS.md`` tabulates them.
 
     python examples/headline.py runs/experiments/peg_random \\
         --command "edriad experiment peg_random --file examples/experiments.py --seeds 2"
+    python examples/headline.py runs/a/peg_random_layer_norm runs/b/peg_random_layer_norm \\
+        --variant critic_layer_norm --command "..."
 
 Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.json`` and
-``agent/metrics.csv``), groups them by env id, and for each env writes one entry: the training
-success rate over the last 500 env steps at the end of the run (the paper's metric, exploration
-noise on) as the mean over seeds with its standard error and per seed, the greedy ground-truth
-evaluation of the final and the pretrained policy, the learned policy's mean insertion time and
-the demonstrator's, and how many training episodes the visual reward rewarded (and of those, how
-many had the plug truly in). Only finished trials (those with a ``result.json``) count; the
-seeds and env steps written are the ones found, never the protocol's.
+``agent/metrics.csv``), of one or more storages of it (seeds run at different times), of one
+variant (``--variant``, needed where the trials hold several), groups them by env id, and for
+each env writes one entry: the training success rate over the last 500 env steps at the end of
+the run (the paper's metric, exploration noise on) as the mean over seeds with its standard
+error and per seed, the greedy ground-truth evaluation of the final and the pretrained policy,
+the learned policy's mean insertion time and the demonstrator's, and how many training episodes
+the visual reward rewarded (and of those, how many had the plug truly in). Only finished trials
+(those with a ``result.json``) count; the seeds and env steps written are the ones found, never
+the protocol's.
 """
 
 from __future__ import annotations
@@ -71,18 +75,37 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
     }
 
 
-def headline(experiment_dir: Path, command: str) -> dict[str, dict[str, Any]]:
-    """Env id -> headline entry, over the experiment's finished trials."""
-    trials = sorted((experiment_dir / "trials").glob("*"))
+def variant_of(trial_dir: Path) -> str:
+    return trial_dir.name.rsplit("-seed", 1)[0]
+
+
+def headline(
+    experiment_dirs: Path | list[Path], command: str, variant: str | None = None
+) -> dict[str, dict[str, Any]]:
+    """Env id -> headline entry, over the finished trials of the experiment folders (of one
+    variant: ``variant``, or the only one they hold)."""
+    dirs = [experiment_dirs] if isinstance(experiment_dirs, Path) else experiment_dirs
+    trials = sorted(t for d in dirs for t in (d / "trials").glob("*"))
     if not trials:
-        raise FileNotFoundError(f"no trials under {experiment_dir / 'trials'}")
+        raise FileNotFoundError(f"no trials under {', '.join(str(d / 'trials') for d in dirs)}")
+    variants = sorted({variant_of(t) for t in trials})
+    if variant is None and len(variants) > 1:
+        raise ValueError(f"the trials are of several variants {variants}: choose one (--variant)")
+    if variant is not None:
+        if variant not in variants:
+            raise ValueError(f"no trial of variant {variant!r}; have {variants}")
+        trials = [t for t in trials if variant_of(t) == variant]
+    names = [t.name for t in trials]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"the same trials in several folders: {repeated}")
     by_env: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for trial_dir in trials:
         summary = trial_summary(trial_dir)
         if summary is not None:
             by_env[summary["env_id"]].append(summary)
     if not by_env:
-        raise ValueError(f"no finished trial (with result.json) under {experiment_dir}")
+        raise ValueError(f"no finished trial (with result.json) under {', '.join(map(str, dirs))}")
     entries = {}
     for env_id, runs in by_env.items():
         rates = [r["success_rate_last500"] for r in runs]
@@ -104,6 +127,7 @@ def headline(experiment_dir: Path, command: str) -> dict[str, dict[str, Any]]:
             "visually_rewarded_and_inserted": sum(
                 r["visually_rewarded_and_inserted"] for r in runs
             ),
+            "variant": variant_of(Path(runs[0]["trial"])),
             "trials": [r["trial"] for r in runs],
             "date": datetime.date.today().isoformat(),
             "command": command,
@@ -131,11 +155,12 @@ def markdown_rows(entries: dict[str, dict[str, Any]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("experiment_dir", type=Path, help="<storage>/<experiment name>")
-    parser.add_argument("--command", required=True, help="the command that ran the experiment")
+    parser.add_argument("experiment_dirs", type=Path, nargs="+", help="<storage>/<experiment>")
+    parser.add_argument("--variant", help="the variant to report (trials <variant>-seed<k>)")
+    parser.add_argument("--command", required=True, help="the command(s) that ran the trials")
     parser.add_argument("--out", type=Path, default=HEADLINE, help="JSON file to update")
     args = parser.parse_args()
-    entries = headline(args.experiment_dir, args.command)
+    entries = headline(args.experiment_dirs, args.command, args.variant)
     existing = json.loads(args.out.read_text()) if args.out.is_file() else {}
     existing.update(entries)
     args.out.write_text(json.dumps(existing, indent=2) + "\n")

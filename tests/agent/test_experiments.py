@@ -1,5 +1,6 @@
 """``edriad experiment`` on local Ray: two seeds of a tiny trial, killed after the first trial
-finished, then resumed to completion without redoing it; and ``edriad plot`` on the result."""
+finished, then resumed to completion without redoing it; ``edriad plot`` on the result; and a
+re-run that asks the same storage for other trials, refused."""
 
 from __future__ import annotations
 
@@ -49,10 +50,10 @@ def test_experiment_resumes_after_a_kill_without_redoing_finished_trials(tmp_pat
     experiments = tmp_path / "experiments.py"
     experiments.write_text(EXPERIMENTS_FILE)
     storage = tmp_path / "store"
-    args = ("experiment", "tiny", "--file", str(experiments), "--seeds", "2",
+    args = ("experiment", "tiny", "--file", str(experiments), "--seeds", "2", "--first-seed", "1",
             "--storage", str(storage), "--cpus-per-trial", "2")  # fmt: skip
     trials = storage / "tiny" / "trials"
-    first, second = trials / "noisy-seed0", trials / "noisy-seed1"
+    first, second = trials / "noisy-seed1", trials / "noisy-seed2"
 
     with open(tmp_path / "first.log", "w") as log:
         process = edriad(*args, stdout=log, stderr=subprocess.STDOUT)
@@ -82,3 +83,19 @@ def test_experiment_resumes_after_a_kill_without_redoing_finished_trials(tmp_pat
     assert (tmp_path / "plots" / "success_rate.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "reward_per_step.png").exists()
     assert (tmp_path / "plots" / "training_diagnostics.png").stat().st_size > 1000
+
+
+def test_other_seeds_in_the_same_storage_are_refused(tmp_path):
+    from edriad_agent.experiments import run_experiment
+
+    experiments = tmp_path / "experiments.py"
+    experiments.write_text(EXPERIMENTS_FILE)
+    root = tmp_path / "store" / "tiny"
+    root.mkdir(parents=True)
+    record = root / "trial_set.json"
+    record.write_text(json.dumps({"variants": ["noisy"], "seeds": [0, 1]}))
+    with pytest.raises(ValueError, match="new --storage"):
+        run_experiment(experiments, "tiny", seeds=2, first_seed=2, storage=tmp_path / "store")
+    assert json.loads(record.read_text())["seeds"] == [0, 1]  # the record is kept
+    with pytest.raises(ValueError, match="seeds >= 1"):
+        run_experiment(experiments, "tiny", seeds=0, storage=tmp_path / "other")

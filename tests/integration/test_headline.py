@@ -55,3 +55,21 @@ def test_headline_without_finished_trials_is_an_error(tmp_path):
     _trial(tmp_path, "edriad-seed0", [0.5], None)
     with pytest.raises(ValueError, match="no finished trial"):
         headline.headline(tmp_path, command="x")
+
+
+def test_headline_joins_storages_of_one_variant(tmp_path):
+    first, later = tmp_path / "a", tmp_path / "b"
+    _trial(first, "ln-seed0", [0.8], _result(0.9, 3.0))
+    _trial(first, "edriad-seed0", [0.1], _result(0.0, None))
+    _trial(later, "ln-seed1", [0.6], _result(0.7, 4.0))
+    with pytest.raises(ValueError, match="several variants"):
+        headline.headline([first, later], command="x")
+    entry = headline.headline([first, later], command="x", variant="ln")["PegInsertRandom-v0"]
+    assert entry["trials"] == ["ln-seed0", "ln-seed1"]
+    assert entry["variant"] == "ln"
+    assert entry["success_rate_last500"] == pytest.approx(0.7)
+    with pytest.raises(ValueError, match="no trial of variant"):
+        headline.headline([first], command="x", variant="slow")
+    _trial(later, "ln-seed0", [0.5], _result(0.5, 4.0))
+    with pytest.raises(ValueError, match="same trials in several folders"):
+        headline.headline([first, later], command="x", variant="ln")

@@ -135,7 +135,9 @@ class ExperimentArgs:
     file: Path = Path("examples/experiments.py")
     """Python file defining ``EXPERIMENTS = {name: Experiment(...)}``."""
     seeds: int = 4
-    """Seeds per variant (seed 0 .. seeds-1)."""
+    """Seeds per variant (seed first_seed .. first_seed + seeds - 1)."""
+    first_seed: int = 0
+    """First seed (more seeds of an experiment already run: past its last, in a new storage)."""
     variants: tuple[str, ...] = ()
     """Run only these variants (default: all of the experiment's)."""
     storage: Path = Path("runs/experiments")
@@ -200,6 +202,7 @@ def _experiment(argv: Sequence[str]) -> int:
     root = run_experiment(
         args.file, args.name, seeds=args.seeds, storage=args.storage, address=args.address,
         cpus_per_trial=args.cpus_per_trial, variants=list(args.variants) or None,
+        first_seed=args.first_seed,
     )  # fmt: skip
     print(f"experiment {args.name}: results in {root}")
     return 0

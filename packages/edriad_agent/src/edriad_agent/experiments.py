@@ -14,7 +14,10 @@ paper's experiments on the insertion tasks.
 Ray is an optional extra: ``pip install 'edriad_agent[sweep]'``. By default an embedded local
 Ray runs the trials, ``cpus_per_trial`` CPUs each; with ``address`` they go to an existing
 cluster (``ray://host:10001`` or ``auto``). A re-run of the same experiment and storage path
-restores it: finished trials are kept, unfinished ones continue.
+restores it: finished trials are kept, unfinished ones continue. Tune restores the trial set it
+started with, so a re-run that asks for other seeds or variants in the same storage is refused
+(``trial_set.json`` records the set); more seeds of a finished experiment go to a new storage
+path with ``first_seed`` past the old ones.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from typing import Any
 
 TrialFn = Callable[[dict[str, Any], Path, Callable[[dict[str, Any]], None]], dict[str, Any]]
 RESULT_NAME = "result.json"
+TRIAL_SET_NAME = "trial_set.json"
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,25 @@ def trial_name(variant: str, seed: int) -> str:
     return f"{variant}-seed{seed}"
 
 
+def _check_trial_set(path: Path, wanted: dict[str, list]) -> None:
+    """Refuse a re-run whose trials differ from those the storage already holds: Tune would
+    silently restore the old set."""
+    if not path.is_file():
+        return
+    try:
+        recorded = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(
+            f"{path} is not valid JSON ({exc}); it records this storage's trials"
+        ) from exc
+    if recorded != wanted:
+        raise ValueError(
+            f"{path.parent} holds the trials {recorded}, not {wanted}: a re-run here resumes "
+            "those. Give other seeds or variants a new --storage (and --first-seed past the "
+            "seeds already run)."
+        )
+
+
 def _trainable(config: dict[str, Any]) -> None:
     """Runs inside a Ray worker: load the experiment from its file and run one trial."""
     from ray import tune
@@ -88,10 +111,11 @@ def run_experiment(
     address: str | None = None,
     cpus_per_trial: float = 2.0,
     variants: list[str] | None = None,
+    first_seed: int = 0,
 ) -> Path:
-    """Run (or resume) experiment ``name`` of ``experiments_file``; returns its folder, which
-    holds ``trials/<variant>-seed<k>/`` (each trial's own files and ``result.json``) and Tune's
-    result store under ``tune/``."""
+    """Run (or resume) experiment ``name`` of ``experiments_file`` with seeds ``first_seed`` ..
+    ``first_seed + seeds - 1``; returns its folder, which holds ``trials/<variant>-seed<k>/``
+    (each trial's own files and ``result.json``) and Tune's result store under ``tune/``."""
     try:
         import ray
         from ray import tune
@@ -104,18 +128,23 @@ def run_experiment(
             f"no experiment {name!r} in {experiments_file}; have {sorted(experiments)}"
         )
     experiment = experiments[name]
+    if seeds < 1 or first_seed < 0:
+        raise ValueError(f"need seeds >= 1 and first_seed >= 0, got {seeds} and {first_seed}")
     chosen = variants or list(experiment.variants)
     unknown = sorted(set(chosen) - set(experiment.variants))
     if unknown:
         raise ValueError(f"unknown variants {unknown}; {name} has {sorted(experiment.variants)}")
     root = Path(storage).resolve() / name
+    trial_set = {"variants": chosen, "seeds": list(range(first_seed, first_seed + seeds))}
+    _check_trial_set(root / TRIAL_SET_NAME, trial_set)
     (root / "trials").mkdir(parents=True, exist_ok=True)
+    (root / TRIAL_SET_NAME).write_text(json.dumps(trial_set) + "\n")
     param_space = {
         "experiments_file": str(experiments_file),
         "experiment": name,
         "trials_root": str(root / "trials"),
         "variant": tune.grid_search(chosen),
-        "seed": tune.grid_search(list(range(seeds))),
+        "seed": tune.grid_search(trial_set["seeds"]),
     }
     trainable = tune.with_resources(_trainable, {"cpu": cpus_per_trial})
     if not ray.is_initialized():
