@@ -142,8 +142,15 @@ EXPERIMENTS = {
     ),
     "clip_random": Experiment(
         insertion_trial,
-        _grid(edriad={"env_id": "ClipInsertRandom-v0"}),
-        "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %).",
+        _grid(
+            edriad={"env_id": "ClipInsertRandom-v0"},
+            critic_layer_norm={
+                "env_id": "ClipInsertRandom-v0",
+                "agent_overrides": {"critic_layer_norm": True},
+            },
+        ),
+        "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), and with a "
+        "LayerNorm critic (not in the paper; on the peg it stops the collapse).",
     ),
     "visual_features": Experiment(
         insertion_trial,
