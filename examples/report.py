@@ -71,6 +71,8 @@ def write_report(
         and evaluation["demonstrator_time_s"] is not None
         and evaluation["insertion_time_s"] < evaluation["demonstrator_time_s"]
     )
+    change = evaluation["success_rate"] - evaluation["pretrained_success_rate"]
+    verdict = "raised" if change > 0 else "lowered" if change < 0 else "did not change"
     lines = [
         f"# EDRIAD run: {evaluation['env_id']}",
         "",
@@ -90,7 +92,10 @@ def write_report(
         f"| scripted demonstrator (its successful demos) | - | "
         f"{fmt(evaluation['demonstrator_time_s'], ' s')} |",
         "",
-        f"The learned policy inserts {'faster' if faster else 'not faster'} than the demonstrator.",
+        f"Interaction {verdict} the success rate of the pretrained start "
+        f"({evaluation['pretrained_success_rate']:.2f} -> {evaluation['success_rate']:.2f}). "
+        f"When it inserts, the learned policy is {'faster' if faster else 'not faster'} than the "
+        "demonstrator.",
         "",
         "![learning curve](learning_curve.png)",
         "",
