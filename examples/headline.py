@@ -34,6 +34,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pipeline import read_metrics  # noqa: E402
 
+from edriad_agent.experiments import trial_variant  # noqa: E402
+
 HEADLINE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "headline.json"
 
 
@@ -75,10 +77,6 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
     }
 
 
-def variant_of(trial_dir: Path) -> str:
-    return trial_dir.name.rsplit("-seed", 1)[0]
-
-
 def headline(
     experiment_dirs: Path | list[Path], command: str, variant: str | None = None
 ) -> dict[str, dict[str, Any]]:
@@ -88,13 +86,13 @@ def headline(
     trials = sorted(t for d in dirs for t in (d / "trials").glob("*"))
     if not trials:
         raise FileNotFoundError(f"no trials under {', '.join(str(d / 'trials') for d in dirs)}")
-    variants = sorted({variant_of(t) for t in trials})
+    variants = sorted({trial_variant(t.name) for t in trials})
     if variant is None and len(variants) > 1:
         raise ValueError(f"the trials are of several variants {variants}: choose one (--variant)")
     if variant is not None:
         if variant not in variants:
             raise ValueError(f"no trial of variant {variant!r}; have {variants}")
-        trials = [t for t in trials if variant_of(t) == variant]
+        trials = [t for t in trials if trial_variant(t.name) == variant]
     names = [t.name for t in trials]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
@@ -127,7 +125,7 @@ def headline(
             "visually_rewarded_and_inserted": sum(
                 r["visually_rewarded_and_inserted"] for r in runs
             ),
-            "variant": variant_of(Path(runs[0]["trial"])),
+            "variant": trial_variant(runs[0]["trial"]),
             "trials": [r["trial"] for r in runs],
             "date": datetime.date.today().isoformat(),
             "command": command,

@@ -64,6 +64,11 @@ def trial_name(variant: str, seed: int) -> str:
     return f"{variant}-seed{seed}"
 
 
+def trial_variant(name: str) -> str:
+    """The variant of a trial folder's name (``trial_name``'s inverse, less the seed)."""
+    return name.rsplit("-seed", 1)[0]
+
+
 def _check_trial_set(path: Path, wanted: dict[str, list]) -> None:
     """Refuse a re-run whose trials differ from those the storage already holds: Tune would
     silently restore the old set."""
