@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from edriad_agent.experiments import trial_variant
+
 CURVES = {
     "charts/success_rate": "success rate (last 500 steps)",
     "charts/reward_per_step": "reward per step (last 500 steps)",
@@ -49,7 +51,7 @@ def trial_curves(root: Path) -> dict[str, list[Path]]:
     groups: dict[str, list[Path]] = defaultdict(list)
     for path in sorted(Path(root).rglob("metrics.csv")):
         trial = next((p.name for p in path.parents if re.search(r"-seed\d+$", p.name)), None)
-        variant = re.sub(r"-seed\d+$", "", trial) if trial else path.parent.name
+        variant = trial_variant(trial) if trial else path.parent.name
         groups[variant].append(path)
     if not groups:
         raise FileNotFoundError(f"no metrics.csv under {root}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from edriad_agent.experiments import RESULT_NAME, load_experiments
+from edriad_agent.experiments import RESULT_NAME, load_experiments, trial_name
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ def _point_trainable(config: dict[str, Any]) -> None:
     point = "-".join(f"{k}={v:.4g}" for k, v in sorted(overrides.items()))
     scores = []
     for seed in range(config["seeds"]):
-        trial_dir = Path(config["trials_root"]) / f"{point}-seed{seed}"
+        trial_dir = Path(config["trials_root"]) / trial_name(point, seed)
         trial_dir.mkdir(parents=True, exist_ok=True)
         done = trial_dir / RESULT_NAME
         if done.exists():
