@@ -134,6 +134,31 @@ def test_clip_strategies():
     env.close()
 
 
+def test_slide_on_face_goes_round_the_holes_on_the_face():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    demo = strategies_for("ClipInsertRandom-v0")["slide_on_face"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i in range(2):
+        obs, info = env.reset(seed=3000 + i)
+        demo.reset()
+        angles, depths, terminated, truncated = [], [], False, False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(demo(obs))
+            assert not info["inserted"]
+            if demo.phase == "slide":
+                opening, frame = env.unwrapped.socket_frame()
+                x, y, _ = frame.T @ (env.unwrapped.plug_tip()[0] - opening)
+                angles.append(np.arctan2(y, x))
+                depths.append(info["insertion_depth"])
+        assert info["terminated_by"] is None
+        # on the face (pressed onto it, not in a hole) for most of the slide ...
+        assert np.mean(np.abs(depths) < 0.0015) > 0.8
+        # ... and round the holes: the tip's bearing from the centre covers 3/4 of a turn
+        assert np.ptp(np.unwrap(angles)) > 1.5 * np.pi
+    env.close()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_negative_demonstrators_never_insert_many(env_id):

@@ -24,7 +24,11 @@ lips, not past them), plus:
   the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
   the lower prong snaps in, the higher one stays on its lip;
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
-  the prongs land beside their holes, and pushed there.
+  the prongs land beside their holes, and pushed there;
+* ``slide_on_face``: lands on the housing's face 5-13 mm off the holes and slides round them
+  in a circle at that radius while pressing, so that one episode shows the face from every
+  side (an agent trained without this negative found that the reward classifiers took the
+  clip resting on the face 5-11 mm off, to one side, for inserted).
 
 A guard makes "never succeeds" hold by construction: it reads the true depth (a scripted
 demonstrator may) and, past a per-task limit (the peg tip ``GUARD_DEPTH`` in; the clip's
@@ -346,6 +350,31 @@ class MisalignedProngs(NegativeDemonstrator):
         return np.array([0.0, 0.0, -0.006])
 
 
+class SlideOnFace(NegativeDemonstrator):
+    """Lands on the housing's face 5-13 mm off the holes (the point between the prong tips
+    from the believed centre), presses and slides round the centre at that radius, one turn
+    in 16-24 steps (3.2-4.8 s), either way: the prongs stay on the face beside their holes."""
+
+    name = "slide_on_face"
+    radius_range = (0.005, 0.013)
+
+    def _setup(self) -> None:
+        self.radius = self.rng.uniform(*self.radius_range)
+        self.angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        self.turn_rate = self.rng.choice([-1.0, 1.0]) * 2.0 * np.pi / self.rng.uniform(16, 24)
+
+    def _on_circle(self) -> np.ndarray:
+        return self.radius * np.array([np.cos(self.angle), np.sin(self.angle)])
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, self._on_circle()):
+                return np.array([*self._on_circle(), 0.006])
+            self.phase = "slide"
+        self.angle += self.turn_rate
+        return np.array([*self._on_circle(), -0.002])
+
+
 #: Failure strategies per task (env id prefix), by name.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
@@ -369,6 +398,7 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
             PullAway,
             OneProng,
             MisalignedProngs,
+            SlideOnFace,
         )
     },
 }

@@ -1,0 +1,137 @@
+"""Is the visual reward fooled? Two checks of a reward ensemble against the ground truth.
+
+``rescore``: the rewarded training frames an agent run saved (``<trial>/agent/rewarded_frames``,
+named ``..._inserted_...png`` or ``..._NOT_inserted_...png`` by the ground truth), scored again by
+an ensemble (for instance one retrained with more negatives): how many of the real and of the
+false insertions it still rewards.
+
+    python examples/reward_audit.py rescore <new>/reward_models <trial>/agent/rewarded_frames
+
+``face``: the plug held pressed on the socket's face beside the hole, at each given distance off
+the hole in 8 directions (``--directions``; 8: the socket frame's x and y and the diagonals),
+one episode each: the share of the held frames that the ensemble rewards (none should be) and the
+largest of its per-frame lowest logit (the reward needs every logit above the threshold, 2.0 by
+default).
+
+    python examples/reward_audit.py face \\
+        <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import insertion_envs  # noqa: F401  (registers the envs)
+from insertion_envs.demos.negatives import NegativeDemonstrator
+from reward_vision import RewardEnsemble
+
+#: How far (m) below the face the held plug is aimed: it presses on the face.
+PRESS = 0.001
+
+
+class HoldOnFace(NegativeDemonstrator):
+    """Lowers the plug onto the face at ``offset`` (m, believed socket frame) and holds it
+    pressed there (the guard of every negative demonstrator keeps it from inserting)."""
+
+    name = "hold_on_face"
+
+    def __init__(self, env, rng, offset: np.ndarray):
+        super().__init__(env, rng)
+        self.offset = np.asarray(offset, dtype=float)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, self.offset):
+                return np.array([*self.offset, 0.006])
+            self.phase = "hold"
+        return np.array([*self.offset, -PRESS])
+
+
+def face(
+    ensemble: RewardEnsemble, env_id: str, offsets_mm: list[float], seed: int, directions: int = 8
+) -> list[dict]:
+    """One episode per offset and direction: where the plug was held and what was rewarded."""
+    env = gym.make(env_id)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for radius in offsets_mm:
+        for k in range(directions):
+            angle = 2.0 * np.pi * k / directions
+            offset = 1e-3 * radius * np.array([np.cos(angle), np.sin(angle)])
+            obs, _ = env.reset(seed=seed + k)
+            demo = HoldOnFace(env.unwrapped, rng, offset)
+            demo.reset()
+            lowest, inserted, done = [], 0, False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(demo(obs))
+                done = terminated or truncated
+                if demo.phase == "hold":
+                    lowest.append(float(ensemble.logits(obs["image"][None])[0].min()))
+                    inserted += bool(info["inserted"])
+            low = np.array(lowest)
+            rows.append({
+                "offset_mm": (1e3 * offset).round(1).tolist(),
+                "held": len(lowest),
+                "inserted": inserted,
+                "rewarded": float(np.mean(low > ensemble.threshold_logit)) if lowest else 0.0,
+                "max_low_logit": float(low.max()) if lowest else float("nan"),
+            })  # fmt: skip
+    env.close()
+    return rows
+
+
+def rescore(ensemble: RewardEnsemble, folder: Path) -> dict[str, int]:
+    """How many of the saved real and false insertions ``ensemble`` rewards."""
+    from PIL import Image
+
+    files = sorted(folder.glob("*.png"))
+    if not files:
+        raise SystemExit(f"{folder}: no rewarded frames (*.png) there")
+    real = np.array(["_NOT_inserted_" not in f.name for f in files])
+    images = np.stack([np.asarray(Image.open(f).convert("RGB")) for f in files])
+    rewarded = ensemble.reward(images).astype(bool)
+    return {
+        "real": int(real.sum()),
+        "real_rewarded": int(rewarded[real].sum()),
+        "false": int((~real).sum()),
+        "false_rewarded": int(rewarded[~real].sum()),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    r = commands.add_parser("rescore", help="score saved rewarded frames with an ensemble")
+    r.add_argument("models", type=Path, help="reward model folder")
+    r.add_argument("folders", type=Path, nargs="+", help="rewarded_frames folders")
+    f = commands.add_parser("face", help="hold the plug on the socket's face beside the hole")
+    f.add_argument("models", type=Path, help="reward model folder")
+    f.add_argument("--env", default="ClipInsertRandom-v0")
+    f.add_argument("--offsets", type=float, nargs="+", default=[5.0, 8.0, 11.0], help="mm")
+    f.add_argument("--seed", type=int, default=4000)
+    f.add_argument("--directions", type=int, default=8)
+    args = parser.parse_args(argv)
+    ensemble = RewardEnsemble.load(args.models)
+    if args.command == "rescore":
+        for folder in args.folders:
+            n = rescore(ensemble, folder)
+            print(
+                f"{folder}: still rewarded: {n['real_rewarded']} of {n['real']} real "
+                f"insertions, {n['false_rewarded']} of {n['false']} false ones"
+            )
+        return
+    print(f"{'offset (mm)':>14} {'held':>5} {'inserted':>8} {'rewarded':>8} {'max low logit':>13}")
+    for r in face(ensemble, args.env, args.offsets, args.seed, args.directions):
+        where = "{:+5.1f} {:+5.1f}".format(*r["offset_mm"])
+        print(
+            f"{where:>14} {r['held']:5d} {r['inserted']:8d} {r['rewarded']:8.2f} "
+            f"{r['max_low_logit']:13.1f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

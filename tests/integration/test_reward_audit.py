@@ -1,0 +1,48 @@
+"""examples/reward_audit.py: rescoring saved rewarded frames, holding the plug on the face."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "vision"))
+
+import reward_audit  # noqa: E402
+from helpers import constant_ensemble  # noqa: E402
+
+
+@pytest.fixture
+def frames(tmp_path):
+    folder = tmp_path / "rewarded_frames"
+    folder.mkdir()
+    image = np.zeros((128, 128, 3), np.uint8)
+    for name in ("ep0000_step010_inserted_7.0mm", "ep0001_step008_NOT_inserted_-0.2mm",
+                 "ep0002_step009_NOT_inserted_0.1mm"):  # fmt: skip
+        Image.fromarray(image).save(folder / f"{name}.png")
+    return folder
+
+
+def test_rescore_counts_real_and_false_insertions(frames, tmp_path, capsys):
+    assert reward_audit.rescore(constant_ensemble(5.0, 5.0), frames) == {
+        "real": 1, "real_rewarded": 1, "false": 2, "false_rewarded": 2
+    }  # fmt: skip
+    # the reward needs every model above the threshold: one doubting model withholds it
+    assert reward_audit.rescore(constant_ensemble(5.0, 0.0), frames)["false_rewarded"] == 0
+    models = constant_ensemble(5.0, 5.0).save(tmp_path / "models")
+    reward_audit.main(["rescore", str(models), str(frames)])
+    assert "still rewarded: 1 of 1 real insertions, 2 of 2 false ones" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="no rewarded frames"):
+        reward_audit.rescore(constant_ensemble(5.0, 5.0), tmp_path)
+
+
+def test_face_holds_the_clip_on_the_face_without_inserting():
+    rows = reward_audit.face(constant_ensemble(3.0, 4.0), "ClipInsertFixed-v0", [8.0], 7, 2)
+    assert [r["offset_mm"] for r in rows] == [[8.0, 0.0], [-8.0, 0.0]]
+    for r in rows:
+        assert r["held"] >= 10 and r["inserted"] == 0
+        assert r["rewarded"] == 1.0 and r["max_low_logit"] == pytest.approx(3.0, abs=1e-4)
