@@ -7,11 +7,11 @@ false insertions it still rewards.
 
     python examples/reward_audit.py rescore <new>/reward_models <trial>/agent/rewarded_frames
 
-``face``: the plug held pressed on the socket's face beside the hole, at each given distance off
-the hole in 8 directions (``--directions``; 8: the socket frame's x and y and the diagonals),
-one episode each: the share of the held frames that the ensemble rewards (none should be) and the
-largest of its per-frame lowest logit (the reward needs every logit above the threshold, 2.0 by
-default).
+``face``: the plug held pressed on the socket's face beside the hole (or ``--height`` mm above
+it), at each given distance off the hole in 8 directions (``--directions``; 8: the socket
+frame's x and y and the diagonals), one episode each: the share of the held frames that the
+ensemble rewards (none should be) and the largest of its per-frame lowest logit (the reward
+needs every logit above the threshold, 2.0 by default).
 
     python examples/reward_audit.py face \\
         <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
@@ -29,30 +29,37 @@ import insertion_envs  # noqa: F401  (registers the envs)
 from insertion_envs.demos.negatives import NegativeDemonstrator
 from reward_vision import RewardEnsemble
 
-#: How far (m) below the face the held plug is aimed: it presses on the face.
-PRESS = 0.001
+#: Default height (mm) of the held plug's tip above the face: 1 mm below it, pressing on it.
+PRESS_HEIGHT = -1.0
 
 
 class HoldOnFace(NegativeDemonstrator):
-    """Lowers the plug onto the face at ``offset`` (m, believed socket frame) and holds it
-    pressed there (the guard of every negative demonstrator keeps it from inserting)."""
+    """Takes the plug's tip to ``offset`` (m, believed socket frame) at ``height`` (m) above
+    the face and holds it there; below the face's height it presses on the face (the guard of
+    every negative demonstrator keeps it from inserting)."""
 
     name = "hold_on_face"
 
-    def __init__(self, env, rng, offset: np.ndarray):
+    def __init__(self, env, rng, offset: np.ndarray, height: float = 1e-3 * PRESS_HEIGHT):
         super().__init__(env, rng)
         self.offset = np.asarray(offset, dtype=float)
+        self.height = float(height)
 
     def target(self, local: np.ndarray) -> np.ndarray:
         if self.phase == "approach":
             if not self._approach(local, self.offset):
                 return np.array([*self.offset, 0.006])
             self.phase = "hold"
-        return np.array([*self.offset, -PRESS])
+        return np.array([*self.offset, self.height])
 
 
 def face(
-    ensemble: RewardEnsemble, env_id: str, offsets_mm: list[float], seed: int, directions: int = 8
+    ensemble: RewardEnsemble,
+    env_id: str,
+    offsets_mm: list[float],
+    seed: int,
+    directions: int = 8,
+    height_mm: float = PRESS_HEIGHT,
 ) -> list[dict]:
     """One episode per offset and direction: where the plug was held and what was rewarded."""
     env = gym.make(env_id)
@@ -63,7 +70,7 @@ def face(
             angle = 2.0 * np.pi * k / directions
             offset = 1e-3 * radius * np.array([np.cos(angle), np.sin(angle)])
             obs, _ = env.reset(seed=seed + k)
-            demo = HoldOnFace(env.unwrapped, rng, offset)
+            demo = HoldOnFace(env.unwrapped, rng, offset, 1e-3 * height_mm)
             demo.reset()
             lowest, inserted, done = [], 0, False
             while not done:
@@ -114,6 +121,10 @@ def main(argv: list[str] | None = None) -> None:
     f.add_argument("--offsets", type=float, nargs="+", default=[5.0, 8.0, 11.0], help="mm")
     f.add_argument("--seed", type=int, default=4000)
     f.add_argument("--directions", type=int, default=8)
+    f.add_argument(
+        "--height", type=float, default=PRESS_HEIGHT,
+        help="mm above the face (default -1: pressed onto it)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     ensemble = RewardEnsemble.load(args.models)
     if args.command == "rescore":
@@ -125,7 +136,7 @@ def main(argv: list[str] | None = None) -> None:
             )
         return
     print(f"{'offset (mm)':>14} {'held':>5} {'inserted':>8} {'rewarded':>8} {'max low logit':>13}")
-    for r in face(ensemble, args.env, args.offsets, args.seed, args.directions):
+    for r in face(ensemble, args.env, args.offsets, args.seed, args.directions, args.height):
         where = "{:+5.1f} {:+5.1f}".format(*r["offset_mm"])
         print(
             f"{where:>14} {r['held']:5d} {r['inserted']:8d} {r['rewarded']:8.2f} "

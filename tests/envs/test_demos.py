@@ -11,6 +11,7 @@ import pytest
 
 import insertion_envs  # noqa: F401
 from insertion_envs.base_env import START_HEIGHT
+from insertion_envs.clip_env import CLIP, HOUSING
 from insertion_envs.demos.cli import main as cli_main
 from insertion_envs.demos.collect import collect_demos, run_episode
 from insertion_envs.demos.human import RecordingSession
@@ -156,6 +157,33 @@ def test_slide_on_face_goes_round_the_holes_on_the_face():
         assert np.mean(np.abs(depths) < 0.0015) > 0.8
         # ... and round the holes: the tip's bearing from the centre covers 3/4 of a turn
         assert np.ptp(np.unwrap(angles)) > 1.5 * np.pi
+    env.close()
+
+
+def test_edge_hover_weaves_across_each_edge_in_turn():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    demo = strategies_for("ClipInsertRandom-v0")["edge_hover"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    edges = {0: HOUSING.half_width, 1: HOUSING.half_length - CLIP.half_spacing}
+    for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
+        obs, info = env.reset(seed=3100 + i)
+        demo.reset()
+        across, heights, terminated, truncated = [], [], False, False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(demo(obs))
+            assert not info["inserted"]
+            if demo.phase == "weave":
+                opening, frame = env.unwrapped.socket_frame()
+                local = frame.T @ (env.unwrapped.plug_tip()[0] - opening)
+                across.append(sign * local[axis] - edges[axis])
+                heights.append(local[2])
+        assert info["terminated_by"] is None
+        # in over the housing and out beyond its edge, several times ...
+        assert min(across) < -0.003 and max(across) > 0.003
+        assert np.sum(np.diff(np.sign(across)) != 0) >= 3
+        # ... coming down from well above the face to it
+        assert max(heights) > 0.004 and min(heights) < 0.001
     env.close()
 
 

@@ -46,3 +46,10 @@ def test_face_holds_the_clip_on_the_face_without_inserting():
     for r in rows:
         assert r["held"] >= 10 and r["inserted"] == 0
         assert r["rewarded"] == 1.0 and r["max_low_logit"] == pytest.approx(3.0, abs=1e-4)
+
+
+def test_face_holds_the_clip_above_the_face_when_asked():
+    env_id, ensemble = "ClipInsertFixed-v0", constant_ensemble(-1.0, 4.0)
+    (row,) = reward_audit.face(ensemble, env_id, [20.0], 7, directions=1, height_mm=4.0)
+    assert row["offset_mm"] == [20.0, 0.0] and row["held"] >= 10 and row["inserted"] == 0
+    assert row["rewarded"] == 0.0 and row["max_low_logit"] == pytest.approx(-1.0, abs=1e-4)

@@ -28,7 +28,11 @@ lips, not past them), plus:
 * ``slide_on_face``: lands on the housing's face 5-13 mm off the holes and slides round them
   in a circle at that radius while pressing, so that one episode shows the face from every
   side (an agent trained without this negative found that the reward classifiers took the
-  clip resting on the face 5-11 mm off, to one side, for inserted).
+  clip resting on the face 5-11 mm off, to one side, for inserted);
+* ``edge_hover``: goes to an edge of the housing, and weaves in and out across it while coming
+  down from 6 mm above the face to its height (an agent found that the classifiers took the
+  clip half over the housing's edge, just above the face, for inserted); the edge taken turns
+  from episode to episode (+x, -x, +y, -y).
 
 A guard makes "never succeeds" hold by construction: it reads the true depth (a scripted
 demonstrator may) and, past a per-task limit (the peg tip ``GUARD_DEPTH`` in; the clip's
@@ -375,6 +379,45 @@ class SlideOnFace(NegativeDemonstrator):
         return np.array([*self._on_circle(), -0.002])
 
 
+class EdgeHover(NegativeDemonstrator):
+    """At one edge of the housing (the clip's centre over the edge: across x, the block's
+    side; along y, where a prong would be over the block's end), weaving across it 6 mm in and
+    out every 2 s and drifting along it, while coming down from 6 mm above the face to the
+    face's height over 4 s (over the block it touches the face). Each instance takes the
+    edges in turn, +x first, so that a few episodes see every side."""
+
+    name = "edge_hover"
+    sides = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))  # (axis, sign) of each edge, in turn
+
+    def __init__(self, env, rng=None, noise=None, speed: float = 0.03):
+        super().__init__(env, rng, noise, speed)
+        self.episodes = 0
+
+    def _setup(self) -> None:
+        self.axis, self.sign = self.sides[self.episodes % len(self.sides)]
+        self.episodes += 1
+        edges = (HOUSING.half_width, HOUSING.half_length - CLIP.half_spacing)
+        self.edge = edges[self.axis]
+        self.along = self.rng.uniform(-0.008, 0.008)
+        self.drift = self.rng.choice([-1.0, 1.0]) * 0.0005
+
+    def _point(self, across: float, along: float) -> np.ndarray:
+        point = np.zeros(2)
+        point[self.axis], point[1 - self.axis] = self.sign * across, along
+        return point
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            start = self._point(self.edge + 0.006, self.along)
+            if not self._approach(local, start, height=0.006):
+                return np.array([*start, 0.006])
+            self.phase, self.t0 = "weave", self.t
+        k = self.t - self.t0
+        across = self.edge + 0.006 * np.cos(2.0 * np.pi * k / 10.0)
+        height = 0.006 * max(0.0, 1.0 - k / 20.0)
+        return np.array([*self._point(across, self.along + self.drift * k), height])
+
+
 #: Failure strategies per task (env id prefix), by name.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
@@ -399,6 +442,7 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
             OneProng,
             MisalignedProngs,
             SlideOnFace,
+            EdgeHover,
         )
     },
 }
