@@ -1,6 +1,7 @@
 """Where does a saved policy put the plug? Greedy rollouts, each summed up: how large its actions
 are, when the tip first reaches the socket's face height and how far from the hole's axis it is
-then, how deep it got and how the episode ended.
+then, how deep it got, where the tip ended (and, for the clip, how many prongs were seated)
+and how the episode ended.
 
     python examples/landing_audit.py runs/experiments/peg_fixed_state/trials/edriad-seed0/agent \\
         --env PegInsertFixed-v0 --episodes 8
@@ -49,6 +50,10 @@ def rollout(policy, env, seed: int) -> dict:
             opening, frame = base.socket_frame()
             local = frame.T @ (tip - opening)
             landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
+    tip, _ = base.plug_tip()
+    opening, frame = base.socket_frame()
+    end = 1000.0 * (frame.T @ (tip - opening))
+    seated = info.get("prongs_seated")
     return {
         "steps": steps,
         "inserted": bool(info["is_success"]),
@@ -57,6 +62,9 @@ def rollout(policy, env, seed: int) -> dict:
         "at_face_step": landed,
         "off_axis_mm": off_axis,
         "deepest_mm": 1000.0 * deepest,
+        # where the tip ended, socket frame (z: above the opening's plane)
+        "end_mm": [round(float(v), 1) for v in end],
+        "prongs_seated": None if seated is None else int(sum(seated)),
     }
 
 
@@ -67,15 +75,18 @@ def audit(policy, env, episodes: int, seed: int) -> list[dict]:
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| episode | steps | inserted | ended by | mean \\|a\\| | at the face by step "
-        "| off the axis there (mm) | deepest (mm) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| off the axis there (mm) | deepest (mm) | ended at x, y, z (mm) | prongs seated |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for i, r in enumerate(rows):
         face = "-" if r["at_face_step"] is None else str(r["at_face_step"])
         off = "-" if r["off_axis_mm"] is None else f"{r['off_axis_mm']:.1f}"
         lines.append(
             f"| {i} | {r['steps']} | {'yes' if r['inserted'] else 'no'} | {r['ended_by']} | "
-            f"{r['mean_action']:.2f} | {face} | {off} | {r['deepest_mm']:.1f} |"
+            f"{r['mean_action']:.2f} | {face} | {off} | {r['deepest_mm']:.1f} | "
+            "{:+.1f}, {:+.1f}, {:+.1f} | ".format(*r["end_mm"])
+            + ("-" if r["prongs_seated"] is None else str(r["prongs_seated"]))
+            + " |"
         )
     return "\n".join(lines)
 

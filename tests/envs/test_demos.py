@@ -135,7 +135,7 @@ def test_clip_strategies():
     env.close()
 
 
-def test_slide_on_face_goes_round_the_holes_on_the_face():
+def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
     env = gym.make("ClipInsertRandom-v0", use_camera=False)
     demo = strategies_for("ClipInsertRandom-v0")["slide_on_face"](
         env.unwrapped, np.random.default_rng(5)
@@ -155,8 +155,10 @@ def test_slide_on_face_goes_round_the_holes_on_the_face():
         assert info["terminated_by"] is None
         # on the face (pressed onto it, not in a hole) for most of the slide ...
         assert np.mean(np.abs(depths) < 0.0015) > 0.8
-        # ... and round the holes: the tip's bearing from the centre covers 3/4 of a turn
-        assert np.ptp(np.unwrap(angles)) > 1.5 * np.pi
+        # ... and to and fro over the +x half of the face, round the holes
+        angles = np.array(angles)
+        assert angles.max() > 1.0 and angles.min() < -1.0
+        assert np.mean(np.abs(angles) < np.radians(120)) > 0.8
     env.close()
 
 

@@ -36,6 +36,8 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
             assert r["off_axis_mm"] is None and r["deepest_mm"] <= -1.0
         else:
             assert 1 <= r["at_face_step"] <= r["steps"] and r["off_axis_mm"] >= 0.0
+        assert len(r["end_mm"]) == 3 and r["prongs_seated"] is None  # the peg has no prongs
+        assert -r["end_mm"][2] <= r["deepest_mm"] + 0.051  # end_mm is rounded to 0.1 mm
     # the same seed gives the same episode (a greedy policy, a seeded reset)
     assert landing_audit.rollout(policy, env, 5) == rows[0]
     assert "| 0 | " in landing_audit.markdown(rows)

@@ -25,10 +25,11 @@ lips, not past them), plus:
   the lower prong snaps in, the higher one stays on its lip;
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
-* ``slide_on_face``: lands on the housing's face 5-13 mm off the holes and slides round them
-  in a circle at that radius while pressing, so that one episode shows the face from every
-  side (an agent trained without this negative found that the reward classifiers took the
-  clip resting on the face 5-11 mm off, to one side, for inserted);
+* ``slide_on_face``: lands on the housing's face 5-13 mm off the holes and slides to and fro
+  at that radius while pressing, over the face's half on the wrist camera's side (+x), where
+  the clip hides the holes from the camera (an agent trained without this negative found that
+  the reward classifiers took the clip resting on the face 5-11 mm off, on that side, for
+  inserted);
 * ``edge_hover``: goes to an edge of the housing, and weaves in and out across it while coming
   down from 6 mm above the face to its height (an agent found that the classifiers took the
   clip half over the housing's edge, just above the face, for inserted); the edge taken turns
@@ -356,27 +357,32 @@ class MisalignedProngs(NegativeDemonstrator):
 
 class SlideOnFace(NegativeDemonstrator):
     """Lands on the housing's face 5-13 mm off the holes (the point between the prong tips
-    from the believed centre), presses and slides round the centre at that radius, one turn
-    in 16-24 steps (3.2-4.8 s), either way: the prongs stay on the face beside their holes."""
+    from the believed centre), presses and slides to and fro round the centre at that radius,
+    over the half of the face on the +x side of the holes (bearings -100 to +100 degrees from
+    +x; one sweep there and back in 16-24 steps, 3.2-4.8 s): the prongs stay on the face. On
+    that side, towards the wrist camera, the clip hides the holes from it, as when inserted."""
 
     name = "slide_on_face"
     radius_range = (0.005, 0.013)
+    #: Half-width (rad) of the arc swept, about the socket frame's +x.
+    sweep = np.radians(100.0)
 
     def _setup(self) -> None:
         self.radius = self.rng.uniform(*self.radius_range)
-        self.angle = self.rng.uniform(0.0, 2.0 * np.pi)
-        self.turn_rate = self.rng.choice([-1.0, 1.0]) * 2.0 * np.pi / self.rng.uniform(16, 24)
+        self.phase_angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        self.rate = self.rng.choice([-1.0, 1.0]) * 2.0 * np.pi / self.rng.uniform(16, 24)
 
-    def _on_circle(self) -> np.ndarray:
-        return self.radius * np.array([np.cos(self.angle), np.sin(self.angle)])
+    def _on_arc(self) -> np.ndarray:
+        bearing = self.sweep * np.sin(self.phase_angle)
+        return self.radius * np.array([np.cos(bearing), np.sin(bearing)])
 
     def target(self, local: np.ndarray) -> np.ndarray:
         if self.phase == "approach":
-            if not self._approach(local, self._on_circle()):
-                return np.array([*self._on_circle(), 0.006])
+            if not self._approach(local, self._on_arc()):
+                return np.array([*self._on_arc(), 0.006])
             self.phase = "slide"
-        self.angle += self.turn_rate
-        return np.array([*self._on_circle(), -0.002])
+        self.phase_angle += self.rate
+        return np.array([*self._on_arc(), -0.002])
 
 
 class EdgeHover(NegativeDemonstrator):
@@ -418,7 +424,9 @@ class EdgeHover(NegativeDemonstrator):
         return np.array([*self._point(across, self.along + self.drift * k), height])
 
 
-#: Failure strategies per task (env id prefix), by name.
+#: Failure strategies per task (env id prefix), by name. Collection takes them in turn, in this
+#: order: of 25 clip negatives the first 7 strategies get 3 episodes, the last 2 get 2, so the
+#: ones that guard the wrist camera's blind spots (``slide_on_face``, ``edge_hover``) come early.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
         cls.name: cls
@@ -436,13 +444,13 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
         for cls in (
             ClipMissAndProbe,
             ClipStopShort,
-            ClipTiltAndJam,
-            Hover,
-            PullAway,
-            OneProng,
-            MisalignedProngs,
             SlideOnFace,
             EdgeHover,
+            ClipTiltAndJam,
+            OneProng,
+            MisalignedProngs,
+            Hover,
+            PullAway,
         )
     },
 }
