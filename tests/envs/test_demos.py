@@ -135,28 +135,33 @@ def test_clip_strategies():
     env.close()
 
 
+def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
+    """One episode of a negative demonstrator: the tip (socket frame) on the steps of
+    ``phase``; it never inserts and no safety stop ends it."""
+    obs, info = env.reset(seed=seed)
+    demo.reset()
+    path, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        assert not info["inserted"]
+        if demo.phase == phase:
+            opening, frame = env.unwrapped.socket_frame()
+            path.append(frame.T @ (env.unwrapped.plug_tip()[0] - opening))
+    assert info["terminated_by"] is None
+    return np.array(path)
+
+
 def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
     env = gym.make("ClipInsertRandom-v0", use_camera=False)
     demo = strategies_for("ClipInsertRandom-v0")["slide_on_face"](
         env.unwrapped, np.random.default_rng(5)
     )
     for i in range(2):
-        obs, info = env.reset(seed=3000 + i)
-        demo.reset()
-        angles, depths, terminated, truncated = [], [], False, False
-        while not (terminated or truncated):
-            obs, _, terminated, truncated, info = env.step(demo(obs))
-            assert not info["inserted"]
-            if demo.phase == "slide":
-                opening, frame = env.unwrapped.socket_frame()
-                x, y, _ = frame.T @ (env.unwrapped.plug_tip()[0] - opening)
-                angles.append(np.arctan2(y, x))
-                depths.append(info["insertion_depth"])
-        assert info["terminated_by"] is None
+        path = _tip_path(env, demo, 3000 + i, "slide")
         # on the face (pressed onto it, not in a hole) for most of the slide ...
-        assert np.mean(np.abs(depths) < 0.0015) > 0.8
+        assert np.mean(np.abs(path[:, 2]) < 0.0015) > 0.8
         # ... and to and fro over the +x half of the face, round the holes
-        angles = np.array(angles)
+        angles = np.arctan2(path[:, 1], path[:, 0])
         assert angles.max() > 1.0 and angles.min() < -1.0
         assert np.mean(np.abs(angles) < np.radians(120)) > 0.8
     env.close()
@@ -169,23 +174,13 @@ def test_edge_hover_weaves_across_each_edge_in_turn():
     )
     edges = {0: HOUSING.half_width, 1: HOUSING.half_length - CLIP.half_spacing}
     for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
-        obs, info = env.reset(seed=3100 + i)
-        demo.reset()
-        across, heights, terminated, truncated = [], [], False, False
-        while not (terminated or truncated):
-            obs, _, terminated, truncated, info = env.step(demo(obs))
-            assert not info["inserted"]
-            if demo.phase == "weave":
-                opening, frame = env.unwrapped.socket_frame()
-                local = frame.T @ (env.unwrapped.plug_tip()[0] - opening)
-                across.append(sign * local[axis] - edges[axis])
-                heights.append(local[2])
-        assert info["terminated_by"] is None
+        path = _tip_path(env, demo, 3100 + i, "weave")
+        across, heights = sign * path[:, axis] - edges[axis], path[:, 2]
         # in over the housing and out beyond its edge, several times ...
-        assert min(across) < -0.003 and max(across) > 0.003
+        assert across.min() < -0.003 and across.max() > 0.003
         assert np.sum(np.diff(np.sign(across)) != 0) >= 3
         # ... coming down from well above the face to it
-        assert max(heights) > 0.004 and min(heights) < 0.001
+        assert heights.max() > 0.004 and heights.min() < 0.001
     env.close()
 
 
