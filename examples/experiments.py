@@ -135,10 +135,12 @@ EXPERIMENTS = {
         _peg_against_paper(
             steps=6000,
             critic_layer_norm={"critic_layer_norm": True},
+            critic_layer_norm_bfloat16={"critic_layer_norm": True, "precision": "bfloat16"},
             slow_actor_critic_layer_norm={**SLOW_ACTOR_FLOOR, "critic_layer_norm": True},
         ),
-        "The headline protocol (6000 steps) with a LayerNorm critic (not in the paper), alone and "
-        "under the slower actor, beside the paper's agent (on the fixed socket: peg_fixed_state).",
+        "The headline protocol (6000 steps) with a LayerNorm critic (not in the paper), alone, "
+        "with bfloat16 updates and under the slower actor, beside the paper's agent (on the fixed "
+        "socket: peg_fixed_state).",
     ),
     "clip_random": Experiment(
         insertion_trial,

@@ -205,6 +205,33 @@ def test_hand_written_backward_equals_autograd(changes):
         torch.testing.assert_close(f, a, atol=atol, rtol=1e-4)
 
 
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_bfloat16_hand_written_backward_is_as_close_to_float32_as_autocast(layer_norm):
+    """The bfloat16 hand-written backward rounds no worse than autograd under bfloat16 autocast
+    (both measured against float32 autograd, tensor by tensor); its gradients are float32."""
+    from edriad_agent.fused import fused_update_gradients
+
+    batch = make_replay().sample(64, np.random.default_rng(8))
+
+    def autograd_grads(**changes):
+        learner = make_learner(critic_layer_norm=layer_norm, fused_update=False, **changes)
+        learner.attach_grads()
+        total, vec = learner.compute_losses(batch, 300)
+        total.backward()
+        return grads(learner.actor) + grads(learner.critic), vec
+
+    exact, vec_exact = autograd_grads()
+    autocast, _ = autograd_grads(precision="bfloat16")
+    learner = make_learner(critic_layer_norm=layer_norm)
+    vec = fused_update_gradients(learner, batch, *learner.weights(300), torch.bfloat16)
+    low = grads(learner.actor) + grads(learner.critic)
+    torch.testing.assert_close(vec, vec_exact, atol=0.02, rtol=0.02)
+    for a, f, b in zip(exact, low, autocast, strict=True):
+        assert f.dtype == torch.float32
+        err, err_autocast = float((f - a).norm() / a.norm()), float((b - a).norm() / a.norm())
+        assert err <= 1.25 * err_autocast + 0.005, (err, err_autocast)
+
+
 def test_update_survives_callers_zero_grad_set_to_none():
     learner = make_learner()
     naive = NaiveLearner(learner)

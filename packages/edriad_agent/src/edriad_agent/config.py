@@ -159,13 +159,15 @@ class EDRIADConfig:
     seed: int = 0
     """Seed of networks, replay sampling, exploration noise and the env's first reset."""
     precision: Precision = "float32"
-    """``float32``, or ``bfloat16``: learning updates under CPU autocast (faster with AMX)."""
+    """``float32``, or ``bfloat16``: the learning updates' matrix products in bfloat16 (several
+    times faster on CPUs with AMX; weights, optimiser and losses stay float32), by the hand-written
+    backward where it applies, else under CPU autocast."""
     torch_threads: int = 0
     """Intra-op threads of torch; 0 = ``OMP_NUM_THREADS`` if set (Ray sets it per trial), else the
     number of CPU cores available to the process."""
     fused_update: bool = True
-    """Use the hand-written backward (``fused.py``) for float32 distributional updates; False:
-    autograd for every update. Same gradients up to float rounding."""
+    """Use the hand-written backward (``fused.py``) for distributional updates (either
+    precision); False: autograd for every update. Same gradients up to float rounding."""
     tune_allocator: bool = True
     """Raise glibc's mmap threshold (process-wide, Linux only) so the update's large temporary
     buffers are reused from the heap instead of being mapped and page-faulted on every update."""

@@ -9,6 +9,12 @@ gradient into the observations. Gradients are written straight into the paramete
 buffers (``out=``). A critic with ``layer_norm`` (no learned scale and shift) is covered: below
 each of its ReLUs the gradient passes LayerNorm's backward, row by row.
 
+With ``dtype=torch.bfloat16`` the matrix products (forward and backward) run in bfloat16 on
+bfloat16 copies of the weights, which CPUs with AMX multiply several times faster; what is
+sensitive to rounding stays in float32: the softmaxes, the losses and their output gradients,
+LayerNorm's row statistics, the gradients written to ``.grad`` (the
+optimiser's state and the weights themselves are float32 throughout, as under autocast).
+
 Gradients of the losses with respect to the critic's outputs (B = batch size):
 
 - value logits, (s, a) half: ``(softmax - target) / B`` (KL / cross-entropy; target sums to 1)
@@ -41,27 +47,57 @@ def _through_relu(g: Tensor, weight: Tensor, h: Tensor) -> Tensor:
 _LN_EPS = 1e-5
 
 
+def _unit_affine(pre: Tensor) -> tuple[Tensor | None, Tensor | None]:
+    """LayerNorm's (scale, shift) for ``pre``: none in float32; in a lower precision a float32
+    identity, which makes ATen's kernel keep the row statistics in float32 (its mixed-dtype
+    path; the normalised values themselves are rounded to ``pre``'s dtype)."""
+    if pre.dtype == torch.float32:
+        return None, None
+    width = pre.shape[-1]
+    return torch.ones(width), torch.zeros(width)
+
+
 def _activate(pre: Tensor, layer_norm: bool, norms: list | None = None) -> Tensor:
     """[LayerNorm, then] ReLU, in place where it can be; ``norms`` collects what LayerNorm's
     backward needs per layer (its input, row means and 1 / std)."""
     if not layer_norm:
         return pre.clamp_min_(0.0)
-    out, mean, rstd = torch.native_layer_norm(pre, pre.shape[-1:], None, None, _LN_EPS)
+    scale, shift = _unit_affine(pre)
+    out, mean, rstd = torch.native_layer_norm(pre, pre.shape[-1:], scale, shift, _LN_EPS)
     if norms is not None:
         norms.append((pre, mean, rstd))
     return out.clamp_min_(0.0)
 
 
 def _through_layer_norm(g: Tensor, pre: Tensor, mean: Tensor, rstd: Tensor) -> Tensor:
-    """Gradient below a LayerNorm without affine from the gradient ``g`` above it (ATen's own
-    kernel, the one autograd calls)."""
+    """Gradient below a LayerNorm without learned affine from the gradient ``g`` above it
+    (ATen's own kernel, the one autograd calls)."""
+    scale, _ = _unit_affine(pre)
     return torch.ops.aten.native_layer_norm_backward(
-        g, pre, pre.shape[-1:], mean, rstd, None, None, [True, False, False]
+        g, pre, pre.shape[-1:], mean, rstd, scale, None, [True, False, False]
     )[0]
 
 
+class _Weights:
+    """A linear layer's weight and bias in the compute dtype (the parameters themselves when
+    that is theirs), and where its gradients go."""
+
+    def __init__(self, layer, dtype: torch.dtype):
+        self.weight, self.bias = layer.weight.to(dtype), layer.bias.to(dtype)
+        self.weight_grad, self.bias_grad = layer.weight.grad, layer.bias.grad
+
+
+def _write_grads(w: _Weights, g: Tensor, h: Tensor) -> None:
+    """``w``'s gradients from the gradient ``g`` at its output and its input ``h``."""
+    if g.dtype == w.weight_grad.dtype:
+        torch.mm(g.t(), h, out=w.weight_grad)
+    else:  # no mixed-dtype out= on CPU: the product in g's dtype, then widened
+        w.weight_grad.copy_(g.t().mm(h))
+    torch.sum(g, 0, dtype=w.bias_grad.dtype, out=w.bias_grad)
+
+
 def _mlp_forward(
-    layers, x: Tensor, keep: list[Tensor] | None = None, layer_norm: bool = False
+    layers: list[_Weights], x: Tensor, keep: list[Tensor] | None = None, layer_norm: bool = False
 ) -> Tensor:
     """ReLU MLP without the output nonlinearity; ``keep`` collects the hidden activations."""
     h = x
@@ -74,34 +110,39 @@ def _mlp_forward(
 
 
 @torch.no_grad()
-def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) -> Tensor:
-    """Write d(L_critic + L_actor)/d(params) into ``.grad``; return the metric vector."""
+def fused_update_gradients(
+    learner, batch: Batch, w_demo: float, w_ac: float, dtype: torch.dtype = torch.float32
+) -> Tensor:
+    """Write d(L_critic + L_actor)/d(params) into ``.grad``; return the metric vector.
+    ``dtype``: that of the matrix products (float32, or bfloat16; see the module's docstring)."""
     c = learner.config
-    actor, critic = learner.actor, learner.critic
+    critic = learner.critic
+    alayers = [_Weights(layer, dtype) for layer in learner.actor.layers]
+    layers = [_Weights(layer, dtype) for layer in critic.layers]
     atoms = learner.atoms
     num_atoms = atoms.shape[0]
     n, d = batch.obs.shape
     inv_n = 1.0 / n
-    obs = learner.normalize(batch.obs)
-    next_obs = learner.normalize(batch.next_obs)
-    action = batch.action
+    obs = learner.normalize(batch.obs).to(dtype)
+    next_obs = learner.normalize(batch.next_obs).to(dtype)
+    action = batch.action.to(dtype)
 
     # target distribution
-    next_action = torch.tanh(_mlp_forward(learner.target_actor.layers, next_obs))
+    target_actor = [_Weights(layer, dtype) for layer in learner.target_actor.layers]
+    target_critic = [_Weights(layer, dtype) for layer in learner.target_critic.layers]
+    next_action = torch.tanh(_mlp_forward(target_actor, next_obs))
     ln = critic.layer_norm
-    next_out = _mlp_forward(
-        learner.target_critic.layers, torch.cat([next_obs, next_action], 1), layer_norm=ln
-    )
-    next_probs = F.softmax(next_out[:, :num_atoms], dim=-1)
+    next_out = _mlp_forward(target_critic, torch.cat([next_obs, next_action], 1), layer_norm=ln)
+    next_probs = F.softmax(next_out[:, :num_atoms].float(), dim=-1)
     discounts = c.discount * (1.0 - batch.terminated)
     target = losses.categorical_projection(next_probs, batch.reward, discounts, atoms)
 
     # actor forward
     actor_acts: list[Tensor] = [obs]
-    pi = torch.tanh(_mlp_forward(actor.layers, obs, actor_acts))
+    pi = torch.tanh(_mlp_forward(alayers, obs, actor_acts))
 
     # critic forward on [(s, a); (s, pi)], observation part of the first layer computed once
-    first = critic.layers[0]
+    first = layers[0]
     w_obs, w_act = first.weight[:, :d], first.weight[:, d:]
     base = torch.addmm(first.bias, obs, w_obs.t())
     z = base.new_empty((2 * n, first.weight.shape[0]))
@@ -110,11 +151,11 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
     norms: list[tuple[Tensor, Tensor, Tensor]] = []
     z = _activate(z, ln, norms)
     critic_acts = [z]
-    for layer in critic.layers[1:-1]:
+    for layer in layers[1:-1]:
         z = _activate(torch.addmm(layer.bias, z, layer.weight.t()), ln, norms)
         critic_acts.append(z)
-    last = critic.layers[-1]
-    out = torch.addmm(last.bias, z, last.weight.t())
+    last = layers[-1]
+    out = torch.addmm(last.bias, z, last.weight.t()).float()
     logits = out[:, :num_atoms]
     probs = F.softmax(logits, dim=-1)
     q = probs @ atoms
@@ -142,31 +183,27 @@ def fused_update_gradients(learner, batch: Batch, w_demo: float, w_ac: float) ->
     dout[n:, :num_atoms] = (-w_ac * inv_n) * probs[n:] * (atoms - q_pi[:, None])
 
     # critic backward: weight gradients from the (s, a) half only
-    g = dout
-    layers = critic.layers
+    g = dout.to(dtype)
     for i in range(len(layers) - 1, 0, -1):
         layer, h = layers[i], critic_acts[i - 1]
-        torch.mm(g[:n].t(), h[:n], out=layer.weight.grad)
-        torch.sum(g[:n], 0, out=layer.bias.grad)
+        _write_grads(layer, g[:n], h[:n])
         g = _through_relu(g, layer.weight, h)
         if ln:
             g = _through_layer_norm(g, *norms[i - 1])
-    torch.mm(g[:n].t(), torch.cat([obs, action], 1), out=first.weight.grad)
-    torch.sum(g[:n], 0, out=first.bias.grad)
-    dpi = g[n:].mm(w_act)
+    _write_grads(first, g[:n], torch.cat([obs, action], 1))
+    dpi = g[n:].mm(w_act).float()
 
     # actor backward: L_AC through the critic, plus L_BC
+    pi = pi.float()
     if c.use_bc:
-        diff = pi - action
+        diff = pi - batch.action
         mask = expert * positive
         bc = c.lambda_bc * (mask * (diff * diff).sum(-1)).mean()
         dpi.addcmul_(diff, mask[:, None], value=2.0 * w_demo * c.lambda_bc * inv_n)
-    g = dpi * (1.0 - pi * pi)
-    alayers = actor.layers
+    g = (dpi * (1.0 - pi * pi)).to(dtype)
     for i in range(len(alayers) - 1, -1, -1):
         layer, h = alayers[i], actor_acts[i]
-        torch.mm(g.t(), h, out=layer.weight.grad)
-        torch.sum(g, 0, out=layer.bias.grad)
+        _write_grads(layer, g, h)
         if i > 0:
             g = _through_relu(g, layer.weight, h)
 

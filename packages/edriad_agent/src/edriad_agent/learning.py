@@ -10,9 +10,10 @@ One update on a batch, with S = environment steps so far (paper, Summary of loss
 Both losses use the parameters from before the update (as in DDPG/D4PG); the critic's weights get
 no gradient from L_AC and the actor none from L_critic. For speed the critic is evaluated once on
 the stacked batch [(s, a); (s, pi(s))] (``Critic.forward_pair``), both losses are
-backpropagated together in one backward pass, and fused Adam steps both networks. In float32
-with the distributional critic the update uses the hand-written backward of ``fused.py`` (same
-gradients, no autograd bookkeeping); ``fused_update=False`` keeps autograd throughout. Targets are
+backpropagated together in one backward pass, and fused Adam steps both networks. With the
+distributional critic the update uses the hand-written backward of ``fused.py`` (same gradients,
+no autograd bookkeeping; in float32 or with bfloat16 matrix products); ``fused_update=False``
+keeps autograd (and, for bfloat16, CPU autocast) throughout. Targets are
 copied from the online networks every ``target_update_period`` updates.
 
 With ``clipped_double_q`` (not in the paper) a second critic and its target join: per transition
@@ -149,7 +150,6 @@ class Learner:
             self.critic2_opt = _adam([self._critic2_flat], config.critic_lr, config)
         self._fused = (
             config.fused_update
-            and config.precision == "float32"
             and config.distributional
             and not config.bc_only
             and not config.clipped_double_q
@@ -312,7 +312,8 @@ class Learner:
         w_demo, w_ac = self.weights(env_steps)
         self.attach_grads()
         if self._fused and w_ac != 0.0:
-            return fused_update_gradients(self, batch, w_demo, w_ac)
+            dtype = torch.bfloat16 if self._autocast else torch.float32
+            return fused_update_gradients(self, batch, w_demo, w_ac, dtype)
         self._actor_grad.zero_()
         self._critic_grad.zero_()
         if self.critic2 is not None:
