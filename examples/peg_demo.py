@@ -2,11 +2,14 @@
 PegInsertRandom-v0 with the visual reward -> ground-truth evaluation -> a short report.
 
 The agent uses the paper's hyperparameters with a shortened schedule (fewer environment steps
-than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU, and
-this task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD).
+than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU, this
+task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD) and, not in
+the paper, a LayerNorm critic (with the paper's critic the agent collapses after ~1000 steps:
+docs/RESULTS.md). Its learning updates run in bfloat16 where the CPU multiplies bfloat16 in
+hardware (``--precision auto``), else in float32.
 
-    .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps 1000]
-        [--critic-layer-norm]
+    .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
+        [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
 
 An interrupted run continues when given the same --out.
 """
@@ -32,6 +35,7 @@ from pipeline import (  # noqa: E402
 from report import insertion_gif, learning_curve, write_report  # noqa: E402
 
 import edriad_agent  # noqa: E402
+from edriad_agent.runtime import native_bfloat16  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,15 +57,23 @@ def main(argv: list[str] | None = None) -> int:
         help="agent hyperparameters: the paper's, or small networks for a quick check",
     )  # fmt: skip
     parser.add_argument(
-        "--critic-layer-norm", action="store_true",
-        help="not in the paper: a LayerNorm critic (docs/RESULTS.md: it stops the collapse)",
+        "--critic-layer-norm", action=argparse.BooleanOptionalAction, default=True,
+        help="not in the paper: a LayerNorm critic (docs/RESULTS.md: it stops the collapse); "
+        "--no-critic-layer-norm for the paper's critic",
+    )  # fmt: skip
+    parser.add_argument(
+        "--precision", choices=("auto", "float32", "bfloat16"), default="auto",
+        help="of the learning updates; auto: bfloat16 where the CPU has AMX or AVX512-BF16",
     )  # fmt: skip
     args = parser.parse_args(argv)
     run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    precision = args.precision
+    if precision == "auto":
+        precision = "bfloat16" if native_bfloat16() else "float32"
     preset = edriad_agent.PRESETS[args.preset]()
     agent = dataclasses.replace(
         preset, total_env_steps=args.env_steps, noise_std=args.noise_std,
-        critic_layer_norm=args.critic_layer_norm,
+        critic_layer_norm=args.critic_layer_norm, precision=precision,
     )  # fmt: skip
     config = PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,
@@ -69,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         agent=agent,
     )  # fmt: skip
     start = time.perf_counter()
-    log(f"run folder: {run}")
+    log(f"run folder: {run}; agent: {args.env_steps} env steps, {precision} updates")
     paths = RunPaths(run)
     evaluation = run_pipeline(paths, config)
     ensemble = reward_stage(paths, config)  # trained by the pipeline: loads it

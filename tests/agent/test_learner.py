@@ -232,6 +232,25 @@ def test_bfloat16_hand_written_backward_is_as_close_to_float32_as_autocast(layer
         assert err <= 1.25 * err_autocast + 0.005, (err, err_autocast)
 
 
+def test_bfloat16_target_copy_follows_the_targets():
+    """The bfloat16 copy of the target networks kept between updates is renewed whenever the
+    targets change: updates with it equal updates that rebuild it every time."""
+    kept, rebuilt = make_learner(precision="bfloat16"), make_learner(precision="bfloat16")
+    rb, rng = make_replay(), np.random.default_rng(11)
+    period = kept.config.target_update_period
+    for _ in range(2 * period + 3):
+        batch = rb.sample(32, rng)
+        rebuilt.low_precision_targets = None
+        kept.update(batch, 300)
+        rebuilt.update(batch, 300)
+    assert kept.low_precision_targets is not None
+    for a, b in zip(kept.critic.parameters(), rebuilt.critic.parameters(), strict=True):
+        assert torch.equal(a, b)
+    state = rebuilt.state_dict()
+    kept.load_state_dict(state)  # new targets from outside: the copy goes
+    assert kept.low_precision_targets is None
+
+
 def test_update_survives_callers_zero_grad_set_to_none():
     learner = make_learner()
     naive = NaiveLearner(learner)

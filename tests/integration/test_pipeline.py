@@ -26,6 +26,7 @@ from pipeline import (  # noqa: E402
 )
 
 import edriad_agent  # noqa: E402
+from edriad_agent.runtime import native_bfloat16  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +34,7 @@ def tiny_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("run")
     args = ["--out", str(run), "--env", "PegInsertFixed-v0", "--env-steps", "60",
             "--positive", "3", "--negative", "2", "--reward-steps", "20",
-            "--eval-episodes", "2", "--preset", "fast", "--critic-layer-norm"]  # fmt: skip
+            "--eval-episodes", "2", "--preset", "fast"]  # fmt: skip
     assert peg_demo.main(args) == 0
     return run
 
@@ -44,7 +45,9 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert evaluation["env_steps"] == 60
     assert evaluation["demonstrations"] == {"positive": 3, "negative": 2}
     saved = edriad_agent.load_checkpoint(tiny_run / "agent" / "checkpoint.pt")
-    assert saved["config"]["critic_layer_norm"] is True
+    assert saved["config"]["critic_layer_norm"] is True  # the main job's default
+    native = native_bfloat16()
+    assert saved["config"]["precision"] == ("bfloat16" if native else "float32")
     assert 0.0 <= evaluation["success_rate"] <= 1.0
     dataset = demos_stage(RunPaths(tiny_run), PipelineConfig(env_id="PegInsertFixed-v0"))
     steps = dataset.storage.metadata["collection"]["positive_mean_steps"]  # to the insertion

@@ -87,6 +87,20 @@ class _Weights:
         self.weight_grad, self.bias_grad = layer.weight.grad, layer.bias.grad
 
 
+def _target_weights(learner, dtype: torch.dtype) -> tuple[list[_Weights], list[_Weights]]:
+    """The target networks' layers in ``dtype``. A lower-precision copy is kept on the learner
+    until the targets change (``Learner.update_targets`` and ``load_state_dict`` drop it), so
+    it is made once per ``target_update_period`` updates, not once per update."""
+    cached = learner.low_precision_targets
+    if dtype != torch.float32 and cached is not None and cached[0] == dtype:
+        return cached[1], cached[2]
+    actor = [_Weights(layer, dtype) for layer in learner.target_actor.layers]
+    critic = [_Weights(layer, dtype) for layer in learner.target_critic.layers]
+    if dtype != torch.float32:
+        learner.low_precision_targets = (dtype, actor, critic)
+    return actor, critic
+
+
 def _write_grads(w: _Weights, g: Tensor, h: Tensor) -> None:
     """``w``'s gradients from the gradient ``g`` at its output and its input ``h``."""
     if g.dtype == w.weight_grad.dtype:
@@ -128,8 +142,7 @@ def fused_update_gradients(
     action = batch.action.to(dtype)
 
     # target distribution
-    target_actor = [_Weights(layer, dtype) for layer in learner.target_actor.layers]
-    target_critic = [_Weights(layer, dtype) for layer in learner.target_critic.layers]
+    target_actor, target_critic = _target_weights(learner, dtype)
     next_action = torch.tanh(_mlp_forward(target_actor, next_obs))
     ln = critic.layer_norm
     next_out = _mlp_forward(target_critic, torch.cat([next_obs, next_action], 1), layer_norm=ln)

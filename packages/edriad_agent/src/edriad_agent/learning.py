@@ -160,6 +160,7 @@ class Learner:
         self.obs_offset = offset.float().clone()
         self.obs_inv_scale = (1.0 / scale.float()).clone()
         self.num_updates = 0
+        self.low_precision_targets = None
         self._autocast = config.precision == "bfloat16"
 
     # -- helpers -------------------------------------------------------------------------------
@@ -191,6 +192,7 @@ class Learner:
         return self._expected(self.critic(self.normalize(obs.float()), action.float()).value)
 
     def update_targets(self) -> None:
+        self.low_precision_targets = None  # fused.py's bfloat16 copy of the old targets
         with torch.no_grad():
             self._target_actor_flat.copy_(self._actor_flat)
             self._target_critic_flat.copy_(self._critic_flat)
@@ -361,6 +363,7 @@ class Learner:
         }
 
     def load_state_dict(self, state: dict) -> None:
+        self.low_precision_targets = None
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.target_actor.load_state_dict(state["target_actor"])
