@@ -6,7 +6,9 @@ written plainly: separate critic passes for L_critic and L_AC, ``autograd.grad``
 per-parameter Adam. Both start from identical weights and see identical batches; the final
 gradients, losses and final parameters must agree within float tolerance (see the end of
 ``main``). Timing interleaves
-blocks of the two and reports medians (the machine may be shared).
+blocks of the two and reports medians (the machine may be shared), beside blocks of the
+bfloat16 mode and of the LayerNorm critic (float32 and bfloat16; not in the paper, the critic
+of the headline runs).
 Writes benchmarks/results/learner_speed.json.
 
     .venv/bin/python benchmarks/learner_speed.py [--blocks 15] [--per-block 10]
@@ -163,15 +165,22 @@ def main() -> None:
         (p - q).abs().max().item() for p, q in zip(params(learner), params(reference), strict=True)
     )
 
-    # timing: interleaved blocks after a warm-up
-    bf16 = Learner(OBS_DIM, ACT_DIM, config.replace(precision="bfloat16"))
-    for lrn in (learner, reference, bf16):
+    # timing: interleaved blocks after a warm-up; beside the paper's agent, the bfloat16 mode
+    # and the LayerNorm critic (not in the paper; what the headline runs use) in both precisions
+    others = {
+        "bf16": config.replace(precision="bfloat16"),
+        "layer_norm": config.replace(critic_layer_norm=True),
+        "layer_norm_bf16": config.replace(critic_layer_norm=True, precision="bfloat16"),
+    }
+    learners = {"fast": learner, "ref": reference}
+    learners |= {name: Learner(OBS_DIM, ACT_DIM, cfg) for name, cfg in others.items()}
+    for lrn in learners.values():
         time_block(lrn, batches)
-    fast_ms, ref_ms, bf16_ms = [], [], []
+    ms: dict[str, list[float]] = {name: [] for name in learners}
     for _ in range(args.blocks):
-        fast_ms.append(time_block(learner, batches))
-        ref_ms.append(time_block(reference, batches))
-        bf16_ms.append(time_block(bf16, batches))
+        for name, lrn in learners.items():
+            ms[name].append(time_block(lrn, batches))
+    fast_ms, ref_ms, bf16_ms = ms["fast"], ms["ref"], ms["bf16"]
     result = {
         "ms_per_update": round(statistics.median(fast_ms), 3),
         "reference_ms_per_update": round(statistics.median(ref_ms), 3),
@@ -183,6 +192,8 @@ def main() -> None:
         "ms_per_update_min": round(min(fast_ms), 3),
         "reference_ms_per_update_min": round(min(ref_ms), 3),
         "bf16_ms_per_update_min": round(min(bf16_ms), 3),
+        "layer_norm_ms_per_update": round(statistics.median(ms["layer_norm"]), 3),
+        "layer_norm_bf16_ms_per_update": round(statistics.median(ms["layer_norm_bf16"]), 3),
         "device": f"cpu ({platform.processor() or platform.machine()})",
         "torch_threads": threads,
         "torch_version": torch.__version__,

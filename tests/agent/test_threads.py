@@ -1,8 +1,12 @@
-"""How many torch threads a run takes when the config leaves it to the machine."""
+"""How many torch threads a run takes when the config leaves it to the machine, and whether
+its CPU multiplies bfloat16 natively."""
 
+from pathlib import Path
+
+import pytest
 import torch
 
-from edriad_agent.runtime import set_torch_threads
+from edriad_agent.runtime import native_bfloat16, set_torch_threads
 
 
 def test_zero_threads_follows_omp_num_threads(monkeypatch):
@@ -16,3 +20,15 @@ def test_zero_threads_follows_omp_num_threads(monkeypatch):
         assert set_torch_threads(3) == 3
     finally:
         torch.set_num_threads(before)
+
+
+def test_native_bfloat16_agrees_with_the_cpu_flags():
+    """On Linux the kernel lists the CPU's instruction sets; bfloat16 is native with either."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if not cpuinfo.exists():
+        pytest.skip("no /proc/cpuinfo")
+    flags = set()
+    for line in cpuinfo.read_text().splitlines():
+        if line.startswith("flags"):
+            flags |= set(line.split(":", 1)[1].split())
+    assert native_bfloat16() == bool(flags & {"amx_tile", "avx512_bf16"})
