@@ -24,9 +24,11 @@ $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	$(PY) -m pip install --quiet $(addprefix -e ,$(EXTRAS))
 	touch $@
 
-# Passive OpenMP waiting: on a shared 2-core machine spinning threads slowed updates 10x.
+# OpenMP threads spin briefly, then sleep: on an idle 2-core machine an update is ~1.5x faster
+# than with OMP_WAIT_POLICY=PASSIVE, and spinning without a bound slowed it 10x when another
+# process held a core (docs/RESULTS.md, "The main job").
 demo: install
-	OMP_WAIT_POLICY=PASSIVE $(PY) examples/peg_demo.py $(DEMO_ARGS)
+	GOMP_SPINCOUNT=10000 $(PY) examples/peg_demo.py $(DEMO_ARGS)
 
 test: install
 	$(PY) -m pytest
