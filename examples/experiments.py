@@ -110,6 +110,10 @@ def _peg_against_paper(steps: int = 4000, **changes: dict[str, Any]) -> dict[str
 #: far that did not collapse (docs/RESULTS.md, ``peg_demo_floor``).
 SLOW_ACTOR_FLOOR = {"actor_lr": 1e-6, "pretrain_updates": 10_000, "demo_weight_floor": 0.2}
 
+#: Not in the paper: the LayerNorm critic that stops the collapse, with bfloat16 updates (faster
+#: on a CPU with AMX; docs/RESULTS.md compares its learning with float32's).
+LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "bfloat16"}
+
 #: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
 #: the ground truth: no perception between the agent and the task.
 _FIXED_STATE = {"env_id": "PegInsertFixed-v0", "vision": False, "env_steps": 4000}
@@ -189,6 +193,29 @@ EXPERIMENTS = {
             }
         ),  # fmt: skip
         "Question 3: each auxiliary loss removed, and all of them (the paper's baseline).",
+    ),
+    "peg_ablations_layer_norm": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                name: {
+                    "env_id": "PegInsertRandom-v0",
+                    "agent_variant": variant,
+                    "agent_overrides": {**LAYER_NORM_BF16, **changes},
+                }
+                for name, (variant, changes) in {
+                    "edriad": ("edriad", {}),
+                    "no_progress": ("no_progress", {}),
+                    "no_classification": ("no_classification", {}),
+                    "no_heads": ("edriad", {"use_classification": False, "use_progress": False}),
+                    "no_negative_demos": ("no_negative_demos", {}),
+                    "no_bc": ("no_bc", {}),
+                    "all_off": ("baseline", {}),
+                }.items()
+            }
+        ),  # fmt: skip
+        "Question 3 on the agent that does not collapse (LayerNorm critic, bfloat16 updates): "
+        "each auxiliary loss removed, both critic heads, and all of them (the paper's baseline).",
     ),
     "pretraining": Experiment(
         insertion_trial,
