@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--positive", type=int, default=25)
     parser.add_argument("--negative", type=int, default=25)
     parser.add_argument("--reward-steps", type=int, default=1000)
-    parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--eval-episodes", type=int, default=50, help="greedy, per policy")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--noise-std", type=float, default=INSERTION_NOISE_STD,

@@ -73,6 +73,13 @@ def write_report(
     )
     change = evaluation["success_rate"] - evaluation["pretrained_success_rate"]
     verdict = "raised" if change > 0 else "lowered" if change < 0 else "did not change"
+    training = read_metrics(paths.agent / "metrics.csv").get("charts/success_rate", [])
+    training_line = (
+        f"Training success rate over the last 500 environment steps (with exploration noise; "
+        f"the paper's metric): {training[-1]:.2f}."
+        if len(training)
+        else "No training episode finished."
+    )
     lines = [
         f"# EDRIAD run: {evaluation['env_id']}",
         "",
@@ -96,6 +103,8 @@ def write_report(
         f"({evaluation['pretrained_success_rate']:.2f} -> {evaluation['success_rate']:.2f}). "
         f"When it inserts, the learned policy is {'faster' if faster else 'not faster'} than the "
         "demonstrator.",
+        "",
+        training_line,
         "",
         "![learning curve](learning_curve.png)",
         "",

@@ -54,6 +54,8 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert evaluation["demonstrator_time_s"] == pytest.approx(steps * 0.2)
     report = (tiny_run / "report.md").read_text()
     assert f"| final policy | {evaluation['success_rate']:.2f} |" in report
+    last = edriad_agent.metrics.read_csv(tiny_run / "agent" / "metrics.csv")[-1]
+    assert f"the paper's metric): {last['charts/success_rate']:.2f}." in report
     assert (tiny_run / "learning_curve.png").stat().st_size > 1000
     for path in ("demos/data/metadata.json", "reward_models/config.json", "agent/metrics.csv"):
         assert (tiny_run / path).exists(), path
