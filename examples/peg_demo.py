@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<time>)")
     parser.add_argument("--env", default="PegInsertRandom-v0")
-    parser.add_argument("--env-steps", type=int, default=1000, help="agent env steps (paper: 6000)")
+    parser.add_argument("--env-steps", type=int, default=2500, help="agent env steps (paper: 6000)")
     parser.add_argument("--positive", type=int, default=25)
     parser.add_argument("--negative", type=int, default=25)
     parser.add_argument("--reward-steps", type=int, default=1000)
