@@ -24,9 +24,9 @@ $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	$(PY) -m pip install --quiet $(addprefix -e ,$(EXTRAS))
 	touch $@
 
-# OpenMP threads spin briefly, then sleep: on an idle 2-core machine a LayerNorm-critic update
-# was 1.4x (float32) to 1.9x (bfloat16) faster than with OMP_WAIT_POLICY=PASSIVE, and spinning
-# without a bound slowed updates ~10x when another process held a core (docs/RESULTS.md).
+# OpenMP threads spin briefly, then sleep: on an idle 2-core machine a float32 LayerNorm-critic
+# update took 14.8 ms against 21.1 ms with OMP_WAIT_POLICY=PASSIVE, and spinning without a bound
+# slowed updates ~10x when another process held a core (docs/RESULTS.md, "The main job").
 demo: install
 	GOMP_SPINCOUNT=10000 $(PY) examples/peg_demo.py $(DEMO_ARGS)
 
