@@ -12,8 +12,8 @@ each of its ReLUs the gradient passes LayerNorm's backward, row by row.
 With ``dtype=torch.bfloat16`` the matrix products (forward and backward) run in bfloat16 on
 bfloat16 copies of the weights, which CPUs with AMX multiply several times faster; what is
 sensitive to rounding stays in float32: the softmaxes, the losses and their output gradients,
-LayerNorm's row statistics, the gradients written to ``.grad`` (the
-optimiser's state and the weights themselves are float32 throughout, as under autocast).
+LayerNorm's row statistics, the gradients written to ``.grad`` (the optimiser's state and the
+weights themselves are float32 throughout, as under autocast).
 
 Gradients of the losses with respect to the critic's outputs (B = batch size):
 
