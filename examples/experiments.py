@@ -173,6 +173,23 @@ EXPERIMENTS = {
         ),  # fmt: skip
         "Question 1: visual features vs none on fixed, less random and random sockets.",
     ),
+    "visual_features_layer_norm": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                f"{task}{variant}-{kind}": {
+                    "env_id": f"{task}{variant}-v0",
+                    "vision": kind == "vision",
+                    "agent_overrides": LAYER_NORM_BF16,
+                }
+                for task in ("PegInsert", "ClipInsert")
+                for variant in ("Fixed", "LessRandom", "Random")
+                for kind in ("vision", "state")
+            }
+        ),  # fmt: skip
+        "Question 1 on the agent that does not collapse (LayerNorm critic, bfloat16 updates): "
+        "visual features vs none on fixed, less random and random sockets.",
+    ),
     "clip_bc": Experiment(
         insertion_trial,
         _grid(
