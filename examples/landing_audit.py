@@ -11,7 +11,9 @@ and how the episode ended.
 A policy that dives (large actions, at the face within a few steps, far off the axis, ended by
 a safety stop) is told from one that comes down slowly and rests on the rim (a millimetre or two
 off, ended by the time limit) or inserts. Without ``--models`` the policy is the state-only
-agent's; with them, the agent that also sees the classifiers' features.
+agent's; with them, the agent that also sees the classifiers' features. ``--noise-std`` adds
+training's Gaussian exploration noise (in the agent's [-1, 1] action units, seeded), to tell
+what the noise costs a policy from what it cannot do greedily.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from pipeline import PipelineConfig, make_env  # noqa: E402
+from pipeline import INSERTION_NOISE_STD, PipelineConfig, make_env  # noqa: E402
 
 import edriad_agent  # noqa: E402
 
@@ -32,13 +34,17 @@ import edriad_agent  # noqa: E402
 FACE_DEPTH = -0.001
 
 
-def rollout(policy, env, seed: int) -> dict:
-    """One greedy episode, summed up (distances in mm)."""
+def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
+    """One episode, greedy or with Gaussian noise of ``noise_std`` (agent units, drawn from
+    ``seed``), summed up (distances in mm)."""
     base = env.unwrapped
     obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
     while not done:
         action = policy.agent_action(obs)
+        if noise_std > 0.0:
+            action = action + rng.normal(0.0, noise_std, size=action.shape)
         sizes.append(float(np.abs(action).mean()))
         env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0)).astype(np.float32)
         obs, _, terminated, truncated, info = env.step(env_action)
@@ -68,8 +74,15 @@ def rollout(policy, env, seed: int) -> dict:
     }
 
 
-def audit(policy, env, episodes: int, seed: int) -> list[dict]:
-    return [rollout(policy, env, seed + i) for i in range(episodes)]
+def audit(policy, env, episodes: int, seed: int, noise_std: float = 0.0) -> list[dict]:
+    return [rollout(policy, env, seed + i, noise_std) for i in range(episodes)]
+
+
+def summary(rows: list[dict]) -> str:
+    """How many inserted, and in how many steps on average."""
+    steps = [r["steps"] for r in rows if r["inserted"]]
+    mean = f", in {np.mean(steps):.1f} steps on average" if steps else ""
+    return f"inserted {len(steps)} of {len(rows)}{mean}"
 
 
 def markdown(rows: list[dict]) -> str:
@@ -98,7 +111,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--models", type=Path, help="reward models (the vision agent's)")
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--seed", type=int, default=20_000, help="first reset seed")
+    parser.add_argument(
+        "--noise-std", type=float, default=0.0,
+        help=f"exploration noise std, agent units (0: greedy; training: {INSERTION_NOISE_STD})",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    if not args.noise_std >= 0.0:
+        parser.error(f"--noise-std must be >= 0, got {args.noise_std}")
     ensemble = None
     if args.models is not None:
         from reward_vision import RewardEnsemble
@@ -107,8 +126,11 @@ def main(argv: list[str] | None = None) -> None:
     config = PipelineConfig(env_id=args.env, vision=ensemble is not None)
     env = make_env(config, ensemble)
     policy = edriad_agent.load_policy(args.checkpoint, env)
-    print(f"{args.checkpoint} on {args.env}, seeds {args.seed}+\n")
-    print(markdown(audit(policy, env, args.episodes, args.seed)))
+    acting = f"noise std {args.noise_std}" if args.noise_std > 0.0 else "greedy"
+    print(f"{args.checkpoint} on {args.env}, seeds {args.seed}+, {acting}\n")
+    rows = audit(policy, env, args.episodes, args.seed, args.noise_std)
+    print(markdown(rows))
+    print(f"\n{summary(rows)}")
     env.close()
 
 

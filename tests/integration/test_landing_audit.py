@@ -41,8 +41,17 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     # the same seed gives the same episode (a greedy policy, a seeded reset)
     assert landing_audit.rollout(policy, env, 5) == rows[0]
     assert "| 0 | " in landing_audit.markdown(rows)
-    landing_audit.main([str(paths.agent), "--episodes", "1"])
-    assert "at the face by step" in capsys.readouterr().out
+    # with noise: other actions, the same ones again from the same seed
+    noisy = landing_audit.rollout(policy, env, 5, noise_std=0.5)
+    assert noisy["mean_action"] != rows[0]["mean_action"]
+    assert landing_audit.rollout(policy, env, 5, noise_std=0.5) == noisy
+    inserted = sum(r["inserted"] for r in rows)
+    assert landing_audit.summary(rows).startswith(f"inserted {inserted} of 2")
+    landing_audit.main([str(paths.agent), "--episodes", "1", "--noise-std", "0.1"])
+    out = capsys.readouterr().out
+    assert "at the face by step" in out and "noise std 0.1" in out and "inserted " in out
+    with pytest.raises(SystemExit):
+        landing_audit.main([str(paths.agent), "--noise-std", "-1"])
     with pytest.raises(FileNotFoundError):
         landing_audit.main([str(tmp_path / "nowhere")])
     env.close()
