@@ -1,7 +1,7 @@
 """Where does a saved policy put the plug? Greedy rollouts, each summed up: how large its actions
 are, when the tip first reaches the socket's face height and how far from the hole's axis it is
-then, how deep it got, where the tip ended (and, for the clip, how many prongs were seated)
-and how the episode ended.
+then, how deep it got, whether and when it was inserted (at any step, as training counts it),
+where the tip ended (and, for the clip, how many prongs were seated) and how the episode ended.
 
     python examples/landing_audit.py runs/experiments/peg_fixed_state/trials/edriad-seed0/agent \\
         --env PegInsertFixed-v0 --episodes 8
@@ -41,6 +41,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
+    inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
         action = policy.agent_action(obs)
         if noise_std > 0.0:
@@ -51,6 +52,8 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         steps += 1
         done = terminated or truncated
         deepest = max(deepest, float(info["insertion_depth"]))
+        if inserted_at is None and info["is_success"]:
+            inserted_at = steps
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
             tip, _ = base.plug_tip()
             opening, frame = base.socket_frame()
@@ -62,7 +65,8 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     seated = info.get("prongs_seated")
     return {
         "steps": steps,
-        "inserted": bool(info["is_success"]),
+        "inserted": inserted_at is not None,
+        "inserted_at_step": inserted_at,
         "ended_by": info.get("terminated_by") or ("time_limit" if truncated else "reward"),
         "mean_action": float(np.mean(sizes)),
         "at_face_step": landed,
@@ -79,9 +83,9 @@ def audit(policy, env, episodes: int, seed: int, noise_std: float = 0.0) -> list
 
 
 def summary(rows: list[dict]) -> str:
-    """How many inserted, and in how many steps on average."""
-    steps = [r["steps"] for r in rows if r["inserted"]]
-    mean = f", in {np.mean(steps):.1f} steps on average" if steps else ""
+    """How many inserted, and after how many steps on average."""
+    steps = [r["inserted_at_step"] for r in rows if r["inserted"]]
+    mean = f", after {np.mean(steps):.1f} steps on average" if steps else ""
     return f"inserted {len(steps)} of {len(rows)}{mean}"
 
 

@@ -32,6 +32,9 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
         assert 0.0 <= r["mean_action"] <= 1.0
         assert r["inserted"] == (r["ended_by"] == "success")
         assert r["inserted"] <= (r["deepest_mm"] >= 15.0)
+        assert r["inserted"] == (r["inserted_at_step"] is not None)
+        if r["inserted"]:
+            assert 1 <= r["inserted_at_step"] <= r["steps"]
         if r["at_face_step"] is None:
             assert r["off_axis_mm"] is None and r["deepest_mm"] <= -1.0
         else:
