@@ -99,6 +99,25 @@ def test_resume_matches_uninterrupted_run(tmp_path):
     assert list(rows_full[0]) == list(EPISODE_FIELDS)
 
 
+def test_restart_after_a_kill_before_the_first_checkpoint(tmp_path):
+    """A run killed before it checkpointed starts again from scratch (no resume): its metrics
+    are then the uninterrupted run's, not the killed run's episodes followed by them."""
+    config = cfg(total_env_steps=80, checkpoint_every_episodes=100, pretrain_updates=5)
+    demos = scripted_demos(2, 1)
+    Trainer(make_env(), config, demos, tmp_path / "full").train()
+
+    def kill_after_1(trainer, row):
+        raise Killed
+
+    with pytest.raises(Killed):
+        Trainer(make_env(), config, demos, tmp_path / "killed").train(on_episode_end=kill_after_1)
+    assert not (tmp_path / "killed" / "checkpoint.pt").exists()
+    assert len(read_csv(tmp_path / "killed" / "metrics.csv")) == 1
+    Trainer(make_env(), config, demos, tmp_path / "killed").train()
+    full = read_csv(tmp_path / "full" / "metrics.csv")
+    assert read_csv(tmp_path / "killed" / "metrics.csv") == full
+
+
 def test_checkpoint_from_other_config_refused_and_untouched(tmp_path):
     config = cfg(total_env_steps=40, pretrain_updates=5)
     Trainer(make_env(), config, scripted_demos(2, 0), tmp_path).train()

@@ -124,8 +124,9 @@ class Trainer:
                              self.env.action_space.dtype)  # fmt: skip
         self.noise = ExplorationNoise(config.noise, config.noise_std, self.act_dim, config.ou_theta)
         self.logger = MetricsLogger(self.out_dir, config.tensorboard)
-        if resume:
-            self.logger.truncate(self.episodes)
+        # Rows past the checkpoint are episodes this run replays; a fresh start in a folder
+        # with no checkpoint replays those of a run killed before its first one.
+        self.logger.truncate(self.episodes)
 
     # -- construction ----------------------------------------------------------------------------
     def _fresh(self, demos: list[DemoEpisode]) -> None:
