@@ -52,16 +52,6 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``eval_episodes``, and
     ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here).
     The result is the evaluation plus ``total_reward``, the reward summed over training."""
-    preset = edriad_agent.PRESETS[params.get("preset", "paper")]()
-    agent = edriad_agent.with_variant(preset, params.get("agent_variant", "edriad"))
-    overrides = {
-        "total_env_steps": params.get("env_steps", 6000),
-        "noise_std": INSERTION_NOISE_STD,
-        "progress_bar": False,
-    }
-    if "pretrain_updates" in params:
-        overrides["pretrain_updates"] = params["pretrain_updates"]
-    overrides.update(params.get("agent_overrides", {}))
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
@@ -70,7 +60,7 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         reward_steps=params.get("reward_steps", 1000),
         eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
-        agent=dataclasses.replace(agent, **overrides),
+        agent=trial_agent_config(params),
     )
     kind = "vision" if config.vision else "state"
     shared = trial_dir.parent.parent / "shared" / f"{config.env_id}-{kind}"
@@ -90,6 +80,22 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     evaluation = run_pipeline(paths, config, on_episode_end)
     returns = read_metrics(paths.agent / "metrics.csv")["charts/episode_return"]
     return {**evaluation, "total_reward": float(returns.sum())}
+
+
+def trial_agent_config(params: dict[str, Any]) -> edriad_agent.EDRIADConfig:
+    """A trial's agent: the preset, then the named variant's switches, then the protocol (steps,
+    the insertion tasks' exploration noise, pretraining updates), then ``agent_overrides``."""
+    preset = edriad_agent.PRESETS[params.get("preset", "paper")]()
+    agent = edriad_agent.with_variant(preset, params.get("agent_variant", "edriad"))
+    overrides = {
+        "total_env_steps": params.get("env_steps", 6000),
+        "noise_std": INSERTION_NOISE_STD,
+        "progress_bar": False,
+    }
+    if "pretrain_updates" in params:
+        overrides["pretrain_updates"] = params["pretrain_updates"]
+    overrides.update(params.get("agent_overrides", {}))
+    return agent.replace(**overrides)
 
 
 def _grid(**variants: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -117,6 +123,27 @@ LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "bfloat16"}
 #: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
 #: the ground truth: no perception between the agent and the task.
 _FIXED_STATE = {"env_id": "PegInsertFixed-v0", "vision": False, "env_steps": 4000}
+
+
+def _pretraining_grid(changes: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """Question 4's arms: 0, 100, 1000 and 10000 pretraining updates for EDRIAD and for the
+    paper's baseline of that question, which pretrains (with the TD loss alone) but has no
+    supervised losses, no negative demos, no critic heads and no gradual increase of the
+    critic's gradient into the actor (``ac_ramp="constant"``)."""
+    grid = {}
+    for agent in ("edriad", "baseline"):
+        for n in (0, 100, 1000, 10000):
+            overrides = dict(changes or {})
+            if agent == "baseline":
+                overrides.update(use_pretraining=n > 0, ac_ramp="constant")
+            grid[f"{agent}-pretrain{n}"] = {
+                "env_id": "PegInsertRandom-v0",
+                "agent_variant": agent,
+                "pretrain_updates": n,
+                "agent_overrides": overrides,
+            }
+    return grid
+
 
 EXPERIMENTS = {
     "peg_random": Experiment(
@@ -236,18 +263,14 @@ EXPERIMENTS = {
     ),
     "pretraining": Experiment(
         insertion_trial,
-        _grid(
-            **{
-                f"{agent}-pretrain{n}": {
-                    "env_id": "PegInsertRandom-v0",
-                    "agent_variant": agent,
-                    "pretrain_updates": n,
-                }
-                for agent in ("edriad", "baseline")
-                for n in (0, 100, 1000, 10000)
-            }
-        ),  # fmt: skip
+        _pretraining_grid(),
         "Question 4: pretraining updates with and without the stabilising losses.",
+    ),
+    "pretraining_layer_norm": Experiment(
+        insertion_trial,
+        _pretraining_grid(LAYER_NORM_BF16),
+        "Question 4 on the agent that does not collapse (LayerNorm critic, bfloat16 updates): "
+        "pretraining updates with and without the stabilising losses.",
     ),
     "peg_time_limit": Experiment(
         insertion_trial,

@@ -3,13 +3,18 @@ and a known agent variant, so none fails at its first trial."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import edriad_agent
 import insertion_envs
 from edriad_agent.experiments import load_experiments
 
-EXPERIMENTS = Path(__file__).resolve().parents[2] / "examples" / "experiments.py"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXPERIMENTS = EXAMPLES / "experiments.py"
+sys.path.insert(0, str(EXAMPLES))
+
+from experiments import trial_agent_config  # noqa: E402
 
 
 def test_every_experiment_variant_is_runnable():
@@ -22,4 +27,24 @@ def test_every_experiment_variant_is_runnable():
             assert params["env_id"] in insertion_envs.ENV_IDS, (name, variant)
             assert params.get("agent_variant", "edriad") in edriad_agent.VARIANTS, (name, variant)
             # config changes name real fields with valid values (raises otherwise)
-            edriad_agent.paper().replace(**params.get("agent_overrides", {}))
+            trial_agent_config({**params, "seed": 0})
+
+
+def test_pretraining_arms_pretrain_as_question_4_asks():
+    """Question 4's baseline pretrains with the TD loss alone (the named ``baseline`` variant
+    does not pretrain at all), without the gradual increase of the critic's gradient."""
+    experiments = load_experiments(EXPERIMENTS)
+    for name in ("pretraining", "pretraining_layer_norm"):
+        for variant, params in experiments[name].variants.items():
+            agent, n = variant.split("-pretrain")
+            config = trial_agent_config({**params, "seed": 0})
+            assert config.use_pretraining == (int(n) > 0 or agent == "edriad"), variant
+            assert config.pretrain_updates == int(n), variant
+            if agent == "baseline":
+                assert config.ac_ramp == "constant" and not config.use_bc, variant
+                assert not (config.use_classification or config.use_progress), variant
+                assert not config.use_negative_demos, variant
+            else:  # the full agent, the paper's ramp
+                assert config.use_bc and config.use_classification and config.use_progress
+                assert config.use_negative_demos and config.ac_ramp == "quadratic", variant
+            assert config.critic_layer_norm == (name == "pretraining_layer_norm"), variant
