@@ -40,12 +40,11 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     base = env.unwrapped
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
+    noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
-        action = policy.agent_action(obs)
-        if noise_std > 0.0:
-            action = action + rng.normal(0.0, noise_std, size=action.shape)
+        action = policy.agent_action(obs) + noise.sample(rng)
         sizes.append(float(np.abs(action).mean()))
         env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0)).astype(np.float32)
         obs, _, terminated, truncated, info = env.step(env_action)
