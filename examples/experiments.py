@@ -125,6 +125,19 @@ LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "bfloat16"}
 _FIXED_STATE = {"env_id": "PegInsertFixed-v0", "vision": False, "env_steps": 4000}
 
 
+def _visual_features_grid(changes: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """Question 1's arms: each task and socket randomisation, with and without vision."""
+    grid = {}
+    for task in ("PegInsert", "ClipInsert"):
+        for variant in ("Fixed", "LessRandom", "Random"):
+            for kind in ("vision", "state"):
+                arm = {"env_id": f"{task}{variant}-v0", "vision": kind == "vision"}
+                if changes:
+                    arm["agent_overrides"] = changes
+                grid[f"{task}{variant}-{kind}"] = arm
+    return grid
+
+
 def _pretraining_grid(changes: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
     """Question 4's arms: 0, 100, 1000 and 10000 pretraining updates for EDRIAD and for the
     paper's baseline of that question, which pretrains (with the TD loss alone) but has no
@@ -187,33 +200,12 @@ EXPERIMENTS = {
     ),
     "visual_features": Experiment(
         insertion_trial,
-        _grid(
-            **{
-                f"{task}{variant}-{kind}": {
-                    "env_id": f"{task}{variant}-v0",
-                    "vision": kind == "vision",
-                }
-                for task in ("PegInsert", "ClipInsert")
-                for variant in ("Fixed", "LessRandom", "Random")
-                for kind in ("vision", "state")
-            }
-        ),  # fmt: skip
+        _visual_features_grid(),
         "Question 1: visual features vs none on fixed, less random and random sockets.",
     ),
     "visual_features_layer_norm": Experiment(
         insertion_trial,
-        _grid(
-            **{
-                f"{task}{variant}-{kind}": {
-                    "env_id": f"{task}{variant}-v0",
-                    "vision": kind == "vision",
-                    "agent_overrides": LAYER_NORM_BF16,
-                }
-                for task in ("PegInsert", "ClipInsert")
-                for variant in ("Fixed", "LessRandom", "Random")
-                for kind in ("vision", "state")
-            }
-        ),  # fmt: skip
+        _visual_features_grid(LAYER_NORM_BF16),
         "Question 1 on the agent that does not collapse (LayerNorm critic, bfloat16 updates): "
         "visual features vs none on fixed, less random and random sockets.",
     ),
