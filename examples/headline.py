@@ -11,11 +11,11 @@ Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.jso
 variant (``--variant``, needed where the trials hold several), groups them by env id, and for
 each env writes one entry: the training success rate over the last 500 env steps at the end of
 the run (the paper's metric, exploration noise on) as the mean over seeds with its standard
-error and per seed, the greedy ground-truth evaluation of the final and the pretrained policy,
-the learned policy's mean insertion time and the demonstrator's, and how many training episodes
-the visual reward rewarded (and of those, how many had the plug truly in). Only finished trials
-(those with a ``result.json``) count; the seeds and env steps written are the ones found, never
-the protocol's.
+error (null for one seed) and per seed, the greedy ground-truth evaluation of the final and the
+pretrained policy, the learned policy's mean insertion time and the demonstrator's, and how many
+training episodes the visual reward rewarded (and of those, how many had the plug truly in).
+Only finished trials (those with a ``result.json``) count; the seeds and env steps written are
+the ones found, never the protocol's.
 """
 
 from __future__ import annotations
@@ -44,8 +44,9 @@ def _mean(values: list[float | None]) -> float | None:
     return float(np.mean(known)) if known else None
 
 
-def _standard_error(values: list[float]) -> float:
-    return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
+def _standard_error(values: list[float]) -> float | None:
+    """Across seeds; None for one seed, where it is undefined (not zero)."""
+    return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else None
 
 
 def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
@@ -142,9 +143,11 @@ def markdown_rows(entries: dict[str, dict[str, Any]]) -> str:
 
     lines = []
     for env_id, e in entries.items():
+        se = e["success_rate_last500_se"]
+        spread = "(1 seed)" if se is None else f"+- {se:.2f}"
         lines.append(
             f"| {env_id} | {e['seeds']} | {e['env_steps']} | "
-            f"{e['success_rate_last500']:.2f} +- {e['success_rate_last500_se']:.2f} | "
+            f"{e['success_rate_last500']:.2f} {spread} | "
             f"{e['greedy_eval_success_rate']:.2f} / {e['pretrained_greedy_eval_success_rate']:.2f}"
             f" | {seconds(e['insertion_time_s'])} / {seconds(e['demonstrator_time_s'])} |"
         )

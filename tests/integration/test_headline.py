@@ -68,6 +68,9 @@ def test_headline_joins_storages_of_one_variant(tmp_path):
     assert entry["trials"] == ["ln-seed0", "ln-seed1"]
     assert entry["variant"] == "ln"
     assert entry["success_rate_last500"] == pytest.approx(0.7)
+    alone = headline.headline([first], command="x", variant="ln")["PegInsertRandom-v0"]
+    assert alone["success_rate_last500_se"] is None  # undefined for one seed, not zero
+    assert "0.80 (1 seed) |" in headline.markdown_rows({"PegInsertRandom-v0": alone})
     with pytest.raises(ValueError, match="no trial of variant"):
         headline.headline([first], command="x", variant="slow")
     _trial(later, "ln-seed0", [0.5], _result(0.5, 4.0))
