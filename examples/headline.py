@@ -10,7 +10,9 @@ Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.jso
 ``agent/metrics.csv``), of one or more storages of it (seeds run at different times), of one
 variant (``--variant``, needed where the trials hold several), groups them by env id, and for
 each env writes one entry: the training success rate over the last 500 env steps at the end of
-the run (the paper's metric, exploration noise on) as the mean over seeds with its standard
+the run (the paper's metric, exploration noise on; recounted from the episodes, so that the
+episode the step budget cut short is not a failure, in runs logged before
+``charts/episode_finished`` too) as the mean over seeds with its standard
 error (null for one seed) and per seed, the greedy ground-truth evaluation of the final and the
 pretrained policy, the learned policy's mean insertion time and the demonstrator's, and how many
 training episodes the visual reward rewarded (and of those, how many had the plug truly in).
@@ -21,6 +23,7 @@ the ones found, never the protocol's.
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime
 import json
 import sys
@@ -35,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pipeline import read_metrics  # noqa: E402
 
 from edriad_agent.experiments import trial_variant  # noqa: E402
+from edriad_agent.metrics import SuccessTracker  # noqa: E402
 
 HEADLINE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "headline.json"
 
@@ -47,6 +51,26 @@ def _mean(values: list[float | None]) -> float | None:
 def _standard_error(values: list[float]) -> float | None:
     """Across seeds; None for one seed, where it is undefined (not zero)."""
     return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else None
+
+
+def final_success_rate(metrics: dict[str, np.ndarray], ends_file: Path) -> float:
+    """The success rate over the last 500 env steps at the run's end, counted as
+    ``SuccessTracker`` counts it: the episode that the step budget cut short is left out unless
+    it had already succeeded. Runs logged before ``charts/episode_finished`` existed counted it
+    as a failure; for them the cut episode is the last one when ``ends_file`` (the pipeline's
+    ``episode_ends.csv``, which records finished episodes only) has a row fewer than the CSV."""
+    n = len(metrics["env_steps"])
+    finished = metrics.get("charts/episode_finished", np.full(n, np.nan)).copy()
+    if np.isnan(finished[-1]) and ends_file.is_file():
+        with open(ends_file, newline="") as f:
+            recorded = sum(1 for _ in csv.DictReader(f))
+        finished[-1] = float(recorded >= n)
+    tracker = SuccessTracker(500)
+    for steps, success, done in zip(
+        metrics["env_steps"], metrics["charts/episode_success"], finished, strict=True
+    ):
+        tracker.end_episode(int(steps), bool(success > 0), finished=bool(done != 0.0))
+    return tracker.success_rate
 
 
 def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
@@ -69,7 +93,9 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
         # those the plug was truly in (ground truth)
         "visually_rewarded_episodes": int(rewarded.sum()),
         "visually_rewarded_and_inserted": int((rewarded & inserted).sum()),
-        "success_rate_last500": float(metrics["charts/success_rate"][-1]),
+        "success_rate_last500": final_success_rate(
+            metrics, trial_dir / "agent" / "episode_ends.csv"
+        ),
         "greedy_eval_success_rate": result["success_rate"],
         "pretrained_greedy_eval_success_rate": result["pretrained_success_rate"],
         "insertion_time_s": result["insertion_time_s"],

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -178,6 +180,27 @@ def test_success_tracker_window():
     for r in (0, 1, 1, 0):
         t.add_step(r)
     assert t.reward_per_step == 0.5
+    # an episode the run's step budget cut short has no outcome unless it already succeeded
+    t.end_episode(700, False, finished=False)
+    assert len(t.episodes) == 2 and t.success_rate == 0.0
+    t.end_episode(720, True, finished=False)
+    assert len(t.episodes) == 3 and t.success_rate == pytest.approx(1 / 3)
+
+
+def test_episode_cut_by_the_step_budget_is_not_a_failure(tmp_path):
+    """The point task times out at 30 steps; a 40-step budget cuts the second episode after
+    10: it is logged as unfinished and left out of the success rate."""
+    config = cfg(total_env_steps=40, pretrain_updates=0, noise="none", updates_per_step=0)
+    trainer = Trainer(make_env(), config, scripted_demos(1, 1), tmp_path)
+    with torch.no_grad():  # an actor that stands still never reaches the goal
+        for p in trainer.learner.actor.layers[-1].parameters():
+            p.zero_()
+    trainer.train()
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert [r["charts/episode_length"] for r in rows] == [30, 10]
+    assert [r["charts/episode_finished"] for r in rows] == [1.0, 0.0]
+    assert [r["charts/episode_success"] for r in rows] == [0.0, 0.0]
+    assert trainer.tracker.episodes == deque([(30, False)])  # the timed-out one only
 
 
 # --- bad input --------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -87,3 +88,12 @@ def test_safety_stops_broken_down_by_the_pipeline_record(tmp_path):
     assert training_blocks.read_ends(csv, 4)[-1] == "time_limit"
     (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(ends[:2]) + "\n")
     assert training_blocks.read_ends(csv, 4) is None  # rows missing: a resumed run, not used
+
+
+def test_a_short_last_episode_that_finished_is_a_stop_where_the_run_logged_it(tmp_path):
+    csv = tmp_path / "metrics.csv"
+    _write(csv, [(40, 0.0, 0.0, 0.5), (10, 0.0, 0.0, 0.4)])
+    metrics = training_blocks.read_metrics(csv)
+    assert training_blocks.blocks(metrics, 100, 40)[0]["safety_stops"] == 0  # taken as cut
+    metrics["charts/episode_finished"] = np.array([1.0, 1.0])  # the run says it finished
+    assert training_blocks.blocks(metrics, 100, 40)[0]["safety_stops"] == 1

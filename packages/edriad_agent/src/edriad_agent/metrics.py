@@ -2,9 +2,13 @@
 
 - ``charts/success_rate``: successful episodes / episodes, over the episodes that ended within the
   last 500 environment steps (paper's metric). An episode is successful if any step's
-  ``info["is_success"]`` is true; envs without that key fall back to ``reward > 0``.
+  ``info["is_success"]`` is true; envs without that key fall back to ``reward > 0``. The last
+  episode of a run, cut short by the run's step budget (neither terminated nor truncated), has
+  no outcome yet: it counts if it has already succeeded and is left out otherwise, so that a
+  run's final success rate does not count an unfinished episode as a failure.
 - ``charts/reward_per_step``: mean reward over the last 500 environment steps.
-- ``charts/episode_return``, ``charts/episode_length``, ``charts/episode_success``.
+- ``charts/episode_return``, ``charts/episode_length``, ``charts/episode_success``,
+  ``charts/episode_finished`` (0 for the episode the step budget cut short, else 1).
 - ``charts/discounted_return`` (sum_t gamma^t r_t of the episode) beside
   ``values/q_episode_start``, the critic's Q(s_0, a_0) when the agent took its first action: the
   gap between them is the critic's overestimation on the agent's own episodes.
@@ -34,6 +38,7 @@ EPISODE_FIELDS = (
     "charts/episode_return",
     "charts/episode_length",
     "charts/episode_success",
+    "charts/episode_finished",
     "charts/success_rate",
     "charts/reward_per_step",
     "charts/discounted_return",
@@ -56,8 +61,11 @@ class SuccessTracker:
     def add_step(self, reward: float) -> None:
         self.rewards.append(float(reward))
 
-    def end_episode(self, env_steps: int, success: bool) -> None:
-        self.episodes.append((env_steps, bool(success)))
+    def end_episode(self, env_steps: int, success: bool, finished: bool = True) -> None:
+        """``finished=False``: the run stopped the episode (its step budget), not the env; its
+        outcome is known only if it has already succeeded."""
+        if finished or success:
+            self.episodes.append((env_steps, bool(success)))
         while self.episodes and self.episodes[0][0] <= env_steps - self.window:
             self.episodes.popleft()
 

@@ -4,8 +4,8 @@
     normalise observations with the demonstrations' statistics
     pretrain: ``pretrain_updates`` (1000) learning updates on the demonstrations, S = 0
     repeat until S = total_env_steps:
-        reset the env; act with the actor plus exploration noise until terminated or truncated,
-        storing every 1-step transition (S += 1 per step)
+        reset the env; act with the actor plus exploration noise until terminated or truncated
+        (or S reaches total_env_steps), storing every 1-step transition (S += 1 per step)
         learn: ``updates_per_step`` (40) updates per step of the episode, after it ended;
         targets copied every ``target_update_period`` (10) updates
         log metrics; checkpoint every ``checkpoint_every_episodes`` episodes
@@ -271,7 +271,8 @@ class Trainer:
             if terminated or truncated or self.env_steps >= c.total_env_steps:
                 break
         self.episodes += 1
-        self.tracker.end_episode(self.env_steps, success)
+        finished = terminated or truncated  # else the step budget cut it short
+        self.tracker.end_episode(self.env_steps, success, finished)
         # The agent knows its reward, not the ground truth: a rewarded episode is imitated.
         if c.self_imitation and ep_return > 0:
             self.replay.mark_positive_demo(first_row, len(self.replay))
@@ -290,6 +291,7 @@ class Trainer:
             "charts/episode_return": ep_return,
             "charts/episode_length": length,
             "charts/episode_success": float(success),
+            "charts/episode_finished": float(finished),
             "charts/success_rate": self.tracker.success_rate,
             "charts/reward_per_step": self.tracker.reward_per_step,
             "charts/discounted_return": discounted,
