@@ -82,7 +82,8 @@ def _draw_variants(ax, groups, tables, key: str, legend: bool = True) -> None:
         grid = np.linspace(0, last, 200)
         mean, stderr, count = mean_and_stderr(curves, grid)
         keep = count > 0
-        ax.plot(grid[keep], mean[keep], label=f"{variant} ({len(paths)} seeds)")
+        seeds = f"{len(paths)} seed" + ("s" if len(paths) > 1 else "")
+        ax.plot(grid[keep], mean[keep], label=f"{variant} ({seeds})")
         ax.fill_between(grid[keep], (mean - stderr)[keep], (mean + stderr)[keep], alpha=0.25)
     ax.grid(alpha=0.3)
     if legend:
