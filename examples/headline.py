@@ -23,7 +23,6 @@ the ones found, never the protocol's.
 from __future__ import annotations
 
 import argparse
-import csv
 import datetime
 import json
 import sys
@@ -36,6 +35,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pipeline import read_metrics  # noqa: E402
+from training_blocks import read_ends  # noqa: E402
 
 from edriad_agent.experiments import trial_variant  # noqa: E402
 from edriad_agent.metrics import SuccessTracker  # noqa: E402
@@ -53,18 +53,17 @@ def _standard_error(values: list[float]) -> float | None:
     return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else None
 
 
-def final_success_rate(metrics: dict[str, np.ndarray], ends_file: Path) -> float:
+def final_success_rate(metrics: dict[str, np.ndarray], metrics_path: Path) -> float:
     """The success rate over the last 500 env steps at the run's end, counted as
     ``SuccessTracker`` counts it: the episode that the step budget cut short is left out unless
     it had already succeeded. Runs logged before ``charts/episode_finished`` existed counted it
-    as a failure; for them the cut episode is the last one when ``ends_file`` (the pipeline's
-    ``episode_ends.csv``, which records finished episodes only) has a row fewer than the CSV."""
+    as a failure; for them the cut episode is the last one when the pipeline's
+    ``episode_ends.csv`` beside ``metrics_path`` (finished episodes only) lacks it."""
     n = len(metrics["env_steps"])
     finished = metrics.get("charts/episode_finished", np.full(n, np.nan)).copy()
-    if np.isnan(finished[-1]) and ends_file.is_file():
-        with open(ends_file, newline="") as f:
-            recorded = sum(1 for _ in csv.DictReader(f))
-        finished[-1] = float(recorded >= n)
+    if np.isnan(finished[-1]):
+        ended_by = read_ends(metrics_path, n)
+        finished[-1] = float(ended_by is None or ended_by[-1] != "budget")
     tracker = SuccessTracker(500)
     for steps, success, done in zip(
         metrics["env_steps"], metrics["charts/episode_success"], finished, strict=True
@@ -79,7 +78,8 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
     if not result_file.is_file():
         return None
     result = json.loads(result_file.read_text())
-    metrics = read_metrics(trial_dir / "agent" / "metrics.csv")
+    metrics_path = trial_dir / "agent" / "metrics.csv"
+    metrics = read_metrics(metrics_path)
     if not len(metrics["env_steps"]):
         raise ValueError(f"{trial_dir}: finished, but agent/metrics.csv has no rows")
     rewarded = metrics["charts/episode_return"] > 0
@@ -93,9 +93,7 @@ def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
         # those the plug was truly in (ground truth)
         "visually_rewarded_episodes": int(rewarded.sum()),
         "visually_rewarded_and_inserted": int((rewarded & inserted).sum()),
-        "success_rate_last500": final_success_rate(
-            metrics, trial_dir / "agent" / "episode_ends.csv"
-        ),
+        "success_rate_last500": final_success_rate(metrics, metrics_path),
         "greedy_eval_success_rate": result["success_rate"],
         "pretrained_greedy_eval_success_rate": result["pretrained_success_rate"],
         "insertion_time_s": result["insertion_time_s"],

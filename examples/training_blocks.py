@@ -68,13 +68,10 @@ def blocks(
     length = metrics["charts/episode_length"]
     rewarded = metrics["charts/episode_return"] > 0
     inserted = metrics["charts/episode_success"] > 0
-    # the run's last episode may have been cut by the step budget, not by a stop (runs logged
-    # before ``charts/episode_finished`` existed: told by its length)
-    finished = metrics.get("charts/episode_finished")
-    if finished is not None and not np.isnan(finished).any():
-        cut = finished == 0
-    else:
-        cut = np.zeros(len(steps), bool)
+    # the run's last episode may have been cut by the step budget, not by a stop
+    finished = metrics.get("charts/episode_finished", np.full(len(steps), np.nan))
+    cut = finished == 0
+    if np.isnan(finished[-1]):  # logged before that column existed: told by its length
         cut[-1] = length[-1] < time_limit
     stopped = (length < time_limit) & ~rewarded & ~cut
     q = metrics.get("values/q_episode_start")
