@@ -1,0 +1,141 @@
+"""The peg's failure strategies (``PegInsert*``); ``hover`` and ``pull_away`` serve the clip too.
+
+* ``miss_probe``: believes the hole is 3.5-6 mm off, lands there and probes around the wrong
+  spot with small circles, pressing on the socket face beside the hole;
+* ``stop_short``: finds the hole (as the positive demonstrator would believe it) but stops at
+  2-8 mm deep and holds there, short of the 15 mm that counts as inserted;
+* ``tilt_jam``: comes in tilted 0.12-0.2 rad and pushes, so the plug wedges on the rim;
+* ``hover``: hesitates above the socket and never commits to touching it;
+* ``past_the_edge``: goes down just beside the socket block, its tip below the block's face:
+  from the wrist camera the tip disappears behind the block as it would into the hole (an
+  agent trained without this negative found that the reward classifiers took it for inserted);
+* ``pull_away``: comes down towards the socket, then rises well above it and drifts there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from insertion_envs.demos.negatives.base import NegativeDemonstrator, rotation
+from insertion_envs.peg_env import HOLE
+
+
+class MissAndProbe(NegativeDemonstrator):
+    """Lands 3.5-6 mm beside the hole and probes there in small pressing circles."""
+
+    name = "miss_probe"
+    #: How far beside the hole (m) it lands, drawn uniformly.
+    miss_range = (0.0035, 0.006)
+
+    def _setup(self) -> None:
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        self.miss = self.rng.uniform(*self.miss_range) * np.array([np.cos(angle), np.sin(angle)])
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, self.miss):
+                return np.array([*self.miss, 0.006])
+            self.phase, self.t0 = "probe", self.t
+        angle = 2.0 * np.pi * (self.t - self.t0) / 8.0
+        circle = self.miss + 0.001 * np.array([np.cos(angle), np.sin(angle)])
+        return np.array([*circle, -0.003])
+
+
+class PastTheEdge(NegativeDemonstrator):
+    """Lowers the plug 4-15 mm outside the socket block's edge, 3-8 mm below its face (the
+    env's ``beside_socket`` safety stop ends most of these episodes there: the classifiers
+    still see the approach past the edge)."""
+
+    name = "past_the_edge"
+    #: Distance (m) of the tip outside the block's edge, and depth below the face.
+    beyond_range = (0.004, 0.015)
+    depth_range = (0.003, 0.008)
+
+    def _setup(self) -> None:
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        direction = np.array([np.cos(angle), np.sin(angle)])
+        # To the block's square edge along that direction, then beyond it.
+        edge = HOLE.half_width / np.abs(direction).max()
+        self.point = (edge + self.rng.uniform(*self.beyond_range)) * direction
+        self.depth = self.rng.uniform(*self.depth_range)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, self.point):
+                return np.array([*self.point, 0.006])
+            self.phase = "down"
+        return np.array([*self.point, -self.depth])
+
+
+class StopShort(NegativeDemonstrator):
+    """Goes for the hole, stops 2-8 mm in (or on the rim, if it misses) and holds."""
+
+    name = "stop_short"
+    #: How deep (m) it stops, drawn uniformly.
+    depth_range = (0.002, 0.008)
+
+    def _setup(self) -> None:
+        self.stop_depth = self.rng.uniform(*self.depth_range)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, np.zeros(2)):
+                return np.array([0.0, 0.0, 0.006])
+            self.phase = "in"
+        return np.array([local[0], local[1], -self.stop_depth])
+
+
+class TiltAndJam(NegativeDemonstrator):
+    """Tilts the plug 0.12-0.2 rad and pushes it onto the hole, where it wedges."""
+
+    name = "tilt_jam"
+
+    def _setup(self) -> None:
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        lateral = self.basis @ np.array([np.cos(angle), np.sin(angle), 0.0])
+        self.orientation = rotation(lateral, self.rng.uniform(0.12, 0.2)) @ self.orientation
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, np.zeros(2), height=0.008):
+                return np.array([0.0, 0.0, 0.008])
+            self.phase = "jam"
+        return np.array([0.0, 0.0, -0.012])
+
+
+class Hover(NegativeDemonstrator):
+    """Comes near, hesitates 3-15 mm above the socket drifting about, never touches it."""
+
+    name = "hover"
+
+    def _setup(self) -> None:
+        self.height = self.rng.uniform(0.003, 0.015)
+        self.drift = self.rng.uniform(-0.004, 0.004, size=2)
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        wobble = 0.002 * np.array([np.sin(0.4 * self.t), np.cos(0.3 * self.t)])
+        return np.array([*(self.drift + wobble), self.height])
+
+
+class PullAway(NegativeDemonstrator):
+    """Comes down to 10-30 mm above the socket, then rises to 60-95 mm above the opening and
+    drifts up to 15 mm sideways there, never touching the socket."""
+
+    name = "pull_away"
+
+    def __init__(self, env, rng=None, noise=None, speed: float = 0.03):
+        super().__init__(env, rng, noise, speed)
+
+    def _setup(self) -> None:
+        self.turn_height = self.rng.uniform(0.010, 0.030)
+        self.top = self.rng.uniform(0.060, 0.095)
+        angle = self.rng.uniform(0.0, 2.0 * np.pi)
+        self.offset = self.rng.uniform(0.0, 0.015) * np.array([np.cos(angle), np.sin(angle)])
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if local[2] > self.turn_height + 0.001:
+                return np.array([0.0, 0.0, self.turn_height])
+            self.phase = "away"
+        wobble = 0.003 * np.array([np.sin(0.3 * self.t), np.cos(0.4 * self.t)])
+        return np.array([*(self.offset + wobble), self.top])
