@@ -220,6 +220,20 @@ EXPERIMENTS = {
         ),  # fmt: skip
         "Question 2: EDRIAD vs behaviour cloning on the clip, fixed and random housing.",
     ),
+    "clip_bc_layer_norm": Experiment(
+        insertion_trial,
+        _grid(
+            **{
+                f"edriad-{variant}": {
+                    "env_id": f"ClipInsert{variant}-v0",
+                    "agent_overrides": LAYER_NORM_BF16,
+                }
+                for variant in ("Fixed", "Random")
+            }
+        ),  # fmt: skip
+        "Question 2's EDRIAD on the agent that does not collapse (LayerNorm critic, bfloat16 "
+        "updates), fixed and random clip housing; its BC is clip_bc's bc_only arms.",
+    ),
     "peg_ablations": Experiment(
         insertion_trial,
         _grid(
