@@ -9,6 +9,12 @@ than the mean, 1 = exact), for x = the visual features, the joint state, and bot
 first frame of each episode (the reset pose, where the image alone can tell the socket's pose)
 and once on every frame. Reads a Minari dataset as the insertion envs' recorders write it
 (``observations["image"]``, ``observations["state"]``, ``infos["socket_pose"]``).
+
+A second table probes what the policy needs near the socket: the plug tip's offset from the
+hole's axis, along the socket frame's x (towards the wrist camera's side of the plug) and y,
+on the frames with the tip between 3 mm below and 20 mm above the face and within 6 mm of the
+axis. The tip's place is not recorded: it is recomputed from the recorded joint positions and
+socket pose through the env's kinematics (``--env``, the demos' task).
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ import numpy as np
 from reward_vision import RewardEnsemble, linear_probe
 
 INPUTS = ("visual features", "joint state", "both")
+#: The frames of the offset probe: tip height above the face (m) and distance off the axis (m).
+NEAR_FACE = (-0.003, 0.020)
+NEAR_AXIS = 0.006
 
 
 def load_episodes(dataset: str | Path) -> list[dict[str, np.ndarray]]:
@@ -78,6 +87,70 @@ def probe(episodes: list[dict[str, np.ndarray]], ensemble: RewardEnsemble) -> li
     return rows
 
 
+def tip_in_socket_frame(env_id: str, episodes: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
+    """Per episode, the plug tip in the socket frame (T+1, 3; m; z above the opening's plane),
+    from the recorded joint positions (the state's first 7) and socket pose."""
+    import gymnasium as gym
+    import mujoco
+
+    import insertion_envs  # noqa: F401  (registers the envs)
+
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=0)
+    tips = []
+    for ep in episodes:
+        local = np.empty((len(ep["state"]), 3))
+        for t, state in enumerate(ep["state"]):
+            env.set_socket_pose(ep["pan"][t], ep["tilt"][t])
+            env.data.qpos[env.arm_qpos_adr] = state[:7]
+            mujoco.mj_kinematics(env.model, env.data)
+            opening, frame = env.socket_frame()
+            local[t] = frame.T @ (env.plug_tip()[0] - opening)
+        tips.append(local)
+    env.close()
+    return tips
+
+
+def offset_probe(
+    episodes: list[dict[str, np.ndarray]], ensemble: RewardEnsemble, tips: list[np.ndarray]
+) -> list[dict]:
+    """R^2 rows: (target x or y offset, input) on the frames near the face and the axis; RMSE
+    in metres. Even-numbered episodes fit, odd ones test, as in :func:`probe`."""
+    features = np.concatenate([ensemble.features(ep["image"]) for ep in episodes])
+    state = np.concatenate([ep["state"] for ep in episodes])
+    tip = np.concatenate(tips)
+    episode_of = np.concatenate([np.full(len(t), i) for i, t in enumerate(tips)])
+    near = (
+        (tip[:, 2] > NEAR_FACE[0])
+        & (tip[:, 2] < NEAR_FACE[1])
+        & (np.linalg.norm(tip[:, :2], axis=1) < NEAR_AXIS)
+    )
+    train = episode_of[near] % 2 == 0
+    if train.all() or not train.any():
+        raise ValueError("no frames near the socket's face in the even or in the odd episodes")
+    x = {"visual features": features[near], "joint state": state[near]}
+    x["both"] = np.concatenate([x["visual features"], x["joint state"]], axis=1)
+    rows = []
+    for k, target in enumerate(("x", "y")):
+        for name in INPUTS:
+            r = linear_probe(x[name], tip[near, k], train)
+            rows.append({"frames": "near the face", "target": target, "input": name, **r})
+    return rows
+
+
+def offset_markdown(rows: list[dict]) -> str:
+    lines = [
+        "| target | input | held-out R^2 | RMSE (mm) | spread (mm) | frames (fit + test) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['target']} offset | {r['input']} | {r['r2']:.2f} | {1e3 * r['rmse']:.2f} | "
+            f"{1e3 * r['chance_rmse']:.2f} | {r['n_train']} + {r['n_test']} |"
+        )
+    return "\n".join(lines)
+
+
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| frames | target | input | held-out R^2 | RMSE (deg) | spread (deg) |",
@@ -95,13 +168,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("demos", help="Minari dataset: a folder, or an id")
     parser.add_argument("reward_models", type=Path, help="folder of the reward ensemble")
+    parser.add_argument("--env", default="PegInsertRandom-v0", help="the demos' task")
     args = parser.parse_args()
     episodes = load_episodes(args.demos)
-    rows = probe(episodes, RewardEnsemble.load(args.reward_models))
-    if not rows:
-        raise SystemExit("the socket pose never varies in these demos: nothing to probe")
+    ensemble = RewardEnsemble.load(args.reward_models)
+    rows = probe(episodes, ensemble)
     print(f"{len(episodes)} episodes; probes fit on the even ones, R^2 on the odd ones\n")
-    print(markdown(rows))
+    print(markdown(rows) if rows else "the socket pose never varies in these demos")
+    tips = tip_in_socket_frame(args.env, episodes)
+    print(
+        f"\nthe tip's offset from the hole's axis, tip {-1e3 * NEAR_FACE[0]:.0f} mm below to "
+        f"{1e3 * NEAR_FACE[1]:.0f} mm above the face, "
+        f"within {1e3 * NEAR_AXIS:.0f} mm of the axis:\n"
+    )
+    print(offset_markdown(offset_probe(episodes, ensemble, tips)))
 
 
 if __name__ == "__main__":

@@ -11,7 +11,8 @@ false insertions it still rewards.
 it), at each given distance off the hole in 8 directions (``--directions``; 8: the socket
 frame's x and y and the diagonals), one episode each: the share of the held frames that the
 ensemble rewards (none should be) and the largest of its per-frame lowest logit (the reward
-needs every logit above the threshold, 2.0 by default).
+needs every logit above the threshold, 2.0 by default). ``--frames DIR`` saves each position's
+last held wrist-camera frame there (``face_<x>_<y>mm.png``, socket frame) to look at.
 
     python examples/reward_audit.py face \\
         <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
@@ -60,9 +61,13 @@ def face(
     seed: int,
     directions: int = 8,
     height_mm: float = PRESS_HEIGHT,
+    frames_dir: Path | None = None,
 ) -> list[dict]:
-    """One episode per offset and direction: where the plug was held and what was rewarded."""
+    """One episode per offset and direction: where the plug was held and what was rewarded
+    (and, with ``frames_dir``, the last held frame saved there)."""
     env = gym.make(env_id)
+    if frames_dir is not None:
+        frames_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     rows = []
     for radius in offsets_mm:
@@ -80,6 +85,11 @@ def face(
                     lowest.append(float(ensemble.logits(obs["image"][None])[0].min()))
                     inserted += bool(info["inserted"])
             low = np.array(lowest)
+            if frames_dir is not None and lowest:
+                from PIL import Image
+
+                x, y = 1e3 * offset
+                Image.fromarray(obs["image"]).save(frames_dir / f"face_{x:+.1f}_{y:+.1f}mm.png")
             rows.append({
                 "offset_mm": (1e3 * offset).round(1).tolist(),
                 "held": len(lowest),
@@ -125,6 +135,7 @@ def main(argv: list[str] | None = None) -> None:
         "--height", type=float, default=PRESS_HEIGHT,
         help="mm above the face (default -1: pressed onto it)",
     )  # fmt: skip
+    f.add_argument("--frames", type=Path, help="save each position's last held frame here")
     args = parser.parse_args(argv)
     ensemble = RewardEnsemble.load(args.models)
     if args.command == "rescore":
@@ -136,7 +147,10 @@ def main(argv: list[str] | None = None) -> None:
             )
         return
     print(f"{'offset (mm)':>14} {'held':>5} {'inserted':>8} {'rewarded':>8} {'max low logit':>13}")
-    for r in face(ensemble, args.env, args.offsets, args.seed, args.directions, args.height):
+    rows = face(
+        ensemble, args.env, args.offsets, args.seed, args.directions, args.height, args.frames
+    )
+    for r in rows:
         where = "{:+5.1f} {:+5.1f}".format(*r["offset_mm"])
         print(
             f"{where:>14} {r['held']:5d} {r['inserted']:8d} {r['rewarded']:8.2f} "

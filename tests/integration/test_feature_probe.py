@@ -6,6 +6,7 @@ import os
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -58,3 +59,65 @@ def test_too_few_episodes_is_an_error(tmp_path, monkeypatch):
     make_minari_dataset("probe/two-v0", 1, 1, seed=1, steps=4)
     with pytest.raises(ValueError, match="2 episodes; a probe needs at least 4"):
         feature_probe.load_episodes(os.fspath(tmp_path / "probe" / "two-v0"))
+
+
+def _recorded_episode(env, seed: int, steps: int = 5) -> tuple[dict, np.ndarray]:
+    """An episode's state and socket pose as the recorder keeps them, and the true tip in the
+    socket frame at each of its frames."""
+    obs, info = env.reset(seed=seed)
+    base, rng = env.unwrapped, np.random.default_rng(seed)
+    states, pans, tilts, tips = [], [], [], []
+    for t in range(steps + 1):
+        # after a step the site positions are those of the last substep's start: bring them
+        # to the recorded joint positions
+        mujoco.mj_kinematics(base.model, base.data)
+        opening, frame = base.socket_frame()
+        tips.append(frame.T @ (base.plug_tip()[0] - opening))
+        states.append(obs["state"])
+        pans.append(info["socket_pose"]["pan"])
+        tilts.append(info["socket_pose"]["tilt"])
+        if t < steps:
+            obs, _, _, _, info = env.step(rng.uniform(-0.1, 0.1, 7))
+    episode = {"state": np.array(states), "pan": np.array(pans), "tilt": np.array(tilts)}
+    return episode, np.array(tips)
+
+
+def test_tip_is_recomputed_from_the_recorded_joints_and_socket_pose():
+    import gymnasium as gym
+
+    import insertion_envs  # noqa: F401
+
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    recorded = [_recorded_episode(env, seed) for seed in (3, 4)]
+    env.close()
+    tips = feature_probe.tip_in_socket_frame("PegInsertRandom-v0", [ep for ep, _ in recorded])
+    for tip, (_, true_tip) in zip(tips, recorded, strict=True):
+        np.testing.assert_allclose(tip, true_tip, atol=1e-9)
+    # the two episodes' sockets differ, so a recomputation that ignored the pose would fail
+    assert np.abs(recorded[0][1][0] - recorded[1][1][0]).max() > 1e-3
+
+
+class _OffsetEncoder:
+    """Stands in for a reward ensemble: feature 0 is the tip's x offset (mm), the rest noise."""
+
+    def features(self, images: np.ndarray) -> np.ndarray:
+        rng = np.random.default_rng(0)
+        return np.c_[1e3 * images[:, 0, 0, 0], rng.normal(size=(len(images), 7))]
+
+
+def test_offset_probe_finds_an_offset_the_features_carry():
+    rng = np.random.default_rng(0)
+    episodes, tips = [], []
+    for _ in range(6):
+        tip = np.c_[rng.uniform(-0.005, 0.005, (20, 2)), rng.uniform(-0.002, 0.015, 20)]
+        tip[-3:, 2] = 0.05  # far above the face: left out of the probe
+        image = np.zeros((20, 1, 1, 1))
+        image[:, 0, 0, 0] = tip[:, 0]
+        episodes.append({"image": image, "state": rng.normal(size=(20, 24))})
+        tips.append(tip)
+    rows = feature_probe.offset_probe(episodes, _OffsetEncoder(), tips)
+    by = {(r["target"], r["input"]): r for r in rows}
+    assert by[("x", "visual features")]["r2"] > 0.99
+    assert by[("y", "visual features")]["r2"] < 0.5
+    assert by[("x", "joint state")]["n_train"] + by[("x", "joint state")]["n_test"] <= 6 * 17
+    assert "| x offset | visual features | 1.00 |" in feature_probe.offset_markdown(rows)

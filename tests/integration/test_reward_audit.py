@@ -48,8 +48,12 @@ def test_face_holds_the_clip_on_the_face_without_inserting():
         assert r["rewarded"] == 1.0 and r["max_low_logit"] == pytest.approx(3.0, abs=1e-4)
 
 
-def test_face_holds_the_clip_above_the_face_when_asked():
+def test_face_holds_the_clip_above_the_face_when_asked(tmp_path):
     env_id, ensemble = "ClipInsertFixed-v0", constant_ensemble(-1.0, 4.0)
-    (row,) = reward_audit.face(ensemble, env_id, [20.0], 7, directions=1, height_mm=4.0)
+    frames = tmp_path / "frames"
+    (row,) = reward_audit.face(ensemble, env_id, [20.0], 7, 1, height_mm=4.0, frames_dir=frames)
     assert row["offset_mm"] == [20.0, 0.0] and row["held"] >= 10 and row["inserted"] == 0
     assert row["rewarded"] == 0.0 and row["max_low_logit"] == pytest.approx(-1.0, abs=1e-4)
+    (saved,) = frames.glob("*.png")
+    assert saved.name == "face_+20.0_+0.0mm.png"
+    assert np.asarray(Image.open(saved)).shape == (128, 128, 3)
