@@ -143,10 +143,12 @@ class RewardAudit(gym.Wrapper):
     how the episode ended (``visual_reward``, ``time_limit``, or the env's stop: ``success``
     where the env itself ends on the ground truth, or a safety stop: ``workspace``,
     ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug was truly in
-    and how deep (mm), so the safety stops of a run can be told apart. With ``camera=None``
-    (the state-only agent, rewarded by the ground truth) only that file is written."""
+    and how deep (mm), and where the plug tip ended (``x_mm``, ``y_mm``: off the hole's axis,
+    socket frame; +x is the wrist camera's side), so the safety stops and the misses of a run can
+    be told apart. With ``camera=None`` (the state-only agent, rewarded by the ground truth)
+    only that file is written."""
 
-    FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm")
+    FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm")
 
     def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
         super().__init__(env)
@@ -163,7 +165,11 @@ class RewardAudit(gym.Wrapper):
         if self.ends_file.exists():
             with open(self.ends_file, newline="") as f:
                 rows = list(csv.reader(f))
-            kept = [rows[0]] + [r for r in rows[1:] if int(r[0]) < episodes]
+            # a file begun before the tip's place was recorded: those rows leave it empty
+            width = len(self.FIELDS)
+            kept = [list(self.FIELDS)] + [
+                r + [""] * (width - len(r)) for r in rows[1:] if int(r[0]) < episodes
+            ]
             with open(self.ends_file, "w", newline="") as f:
                 csv.writer(f).writerows(kept)
         for frame in self.folder.glob("ep*_step*.png"):
@@ -197,14 +203,18 @@ class RewardAudit(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def _log_end(self, ended_by: str, inserted: bool, depth: float) -> None:
+        base = self.env.unwrapped
+        opening, frame = base.socket_frame()
+        x, y, _ = 1000.0 * (frame.T @ (base.plug_tip()[0] - opening))
         new = not self.ends_file.exists()
         with open(self.ends_file, "a", newline="") as f:
             writer = csv.writer(f)
             if new:
                 writer.writerow(self.FIELDS)
-            writer.writerow(
-                [self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}"]
-            )
+            writer.writerow([
+                self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}",
+                f"{x:.1f}", f"{y:.1f}",
+            ])  # fmt: skip
 
 
 class _LastImage(gym.Wrapper):

@@ -82,14 +82,16 @@ def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
 
     env = gym.make("PegInsertFixed-v0", use_camera=False)
     audit = RewardAudit(env, env, tmp_path / "rewarded_frames")
-    with open(audit.ends_file, "w", newline="") as f:
-        csv.writer(f).writerows([RewardAudit.FIELDS] + [[i, 40, "time_limit", 0, "-1.0"]
-                                                        for i in range(5)])  # fmt: skip
+    with open(audit.ends_file, "w", newline="") as f:  # begun before x_mm and y_mm
+        csv.writer(f).writerows([RewardAudit.FIELDS[:5]] + [[i, 40, "time_limit", 0, "-1.0"]
+                                                            for i in range(5)])  # fmt: skip
     for i in (1, 3, 4):
         (audit.folder / f"ep{i:04d}_step012_inserted_15.5mm.png").write_bytes(b"png")
     audit.resume_at(3)  # checkpoint after 3 episodes; the killed run had finished 5
     with open(audit.ends_file, newline="") as f:
-        assert [r["episode"] for r in csv.DictReader(f)] == ["0", "1", "2"]
+        kept = list(csv.DictReader(f))
+    assert [r["episode"] for r in kept] == ["0", "1", "2"]
+    assert kept[0]["depth_mm"] == "-1.0" and kept[0]["x_mm"] == kept[0]["y_mm"] == ""
     assert [p.name[:6] for p in audit.folder.glob("*.png")] == ["ep0001"]
     audit.reset(seed=0)
     assert audit.episode == 3
@@ -112,6 +114,11 @@ def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
     with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
         (end,) = list(csv.DictReader(f))
     assert end["episode"] == "0" and end["ended_by"] == "time_limit" and end["steps"] == "40"
+    opening, frame = env.unwrapped.socket_frame()
+    tip = 1000.0 * (frame.T @ (env.unwrapped.plug_tip()[0] - opening))
+    assert [float(end["x_mm"]), float(end["y_mm"]), float(end["depth_mm"])] == pytest.approx(
+        [tip[0], tip[1], -tip[2]], abs=0.051
+    )
     assert not (tmp_path / "agent" / "rewarded_frames").exists()  # no camera, no frames
     env.close()
 
