@@ -49,20 +49,24 @@ def exclusive(lock_file: Path):
 def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str, Any]:
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
-    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``eval_episodes``, and
-    ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here).
-    The result is the evaluation plus ``total_reward``, the reward summed over training."""
+    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``reward_offset_weight``,
+    ``eval_episodes``, and ``agent_overrides`` (config field -> value; ``edriad tune`` passes
+    its proposals here). The result is the evaluation plus ``total_reward``, the reward summed
+    over training."""
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
         positive=params.get("positive", 25),
         negative=params.get("negative", 25),
         reward_steps=params.get("reward_steps", 1000),
+        reward_offset_weight=params.get("reward_offset_weight", 0.0),
         eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
         agent=trial_agent_config(params),
     )
     kind = "vision" if config.vision else "state"
+    if config.vision and config.reward_offset_weight:  # other classifiers: their own folder
+        kind += f"-offset{config.reward_offset_weight:g}"
     shared = trial_dir.parent.parent / "shared" / f"{config.env_id}-{kind}"
     paths = RunPaths(trial_dir, shared=shared)
     # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
@@ -163,6 +167,20 @@ EXPERIMENTS = {
         insertion_trial,
         _grid(edriad={"env_id": "PegInsertRandom-v0"}),
         "Headline: EDRIAD on the random peg socket, visual reward (paper: 97 %).",
+    ),
+    "peg_random_hole_offset": Experiment(
+        insertion_trial,
+        _grid(
+            critic_layer_norm_bfloat16_offset={
+                "env_id": "PegInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "agent_overrides": LAYER_NORM_BF16,
+            }
+        ),
+        "The headline protocol on the LayerNorm critic (bfloat16 updates) with classifiers "
+        "trained to keep the plug's offset from the hole in their features (not in the paper): "
+        "the plug stopped on the face on the wrist camera's side, where the paper's features "
+        "do not tell the offset.",
     ),
     "peg_random_slow_actor": Experiment(
         insertion_trial,

@@ -67,6 +67,10 @@ class PipelineConfig:
     """Unsuccessful scripted demonstrations."""
     reward_steps: int = 1000
     """Optimiser steps per reward classifier."""
+    reward_offset_weight: float = 0.0
+    """Not in the paper: weight of the classifiers' offset loss, which keeps in the features
+    the plug's offset from the hole (labels from the positive demos' last poses,
+    ``insertion_envs.demos.hole_offsets``); 0, the paper's classifiers, has none."""
     eval_episodes: int = 20
     """Greedy episodes of the final policy, scored on ground truth."""
     seed: int = 0
@@ -121,7 +125,16 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
     if not (out / "config.json").exists():
         log(f"training the two reward classifiers ({config.reward_steps} steps each)")
         data = load_data(str(paths.demos))
-        _, report = train_ensemble(data, TrainConfig(steps=config.reward_steps), out_dir=out)
+        train = TrainConfig(steps=config.reward_steps)
+        if config.reward_offset_weight:
+            from insertion_envs.demos import hole_offsets
+            from reward_vision import ArchitectureConfig, LossWeights
+
+            offsets = hole_offsets(config.env_id, load_demos(paths.demos))
+            data = dataclasses.replace(data, offset=offsets)  # checks one row per image
+            train.loss = LossWeights(offset=config.reward_offset_weight)
+            train.arch = ArchitectureConfig(offset_outputs=2)
+        _, report = train_ensemble(data, train, out_dir=out)
         log(f"reward classifiers: held-out metrics {_ensemble_summary(report.val_metrics)}")
     return RewardEnsemble.load(out)
 

@@ -250,6 +250,38 @@ def test_dataset_round_trips_with_images_labels_and_progress(recorded):
             np.testing.assert_array_equal(infos["progress"], 0.0)
 
 
+def test_hole_offsets_are_the_plugs_offset_from_the_hole(recorded):
+    """The positive demo's labels come from its joints alone; on the fixed socket they match
+    the true offset from the hole's axis, within the hole's play; the negative's are NaN."""
+    import mujoco
+
+    from insertion_envs.demos import hole_offsets
+
+    out, _ = recorded
+    demos = load_demos(out)
+    offsets = hole_offsets("PegInsertFixed-v0", demos)
+    positive, negative = demos.iterate_episodes()
+    n = len(positive.observations["state"])
+    assert offsets.shape == (n + len(negative.observations["state"]), 2)
+    assert np.isnan(offsets[n:]).all() and np.isfinite(offsets[:n]).all()
+    np.testing.assert_allclose(offsets[n - 1], 0.0, atol=1e-12)  # the last pose: in the hole
+    env = gym.make("PegInsertFixed-v0", use_camera=False).unwrapped
+    env.reset(seed=0)
+    true = []
+    for q in positive.observations["state"][:, :7]:
+        env.data.qpos[env.arm_qpos_adr] = q
+        mujoco.mj_kinematics(env.model, env.data)
+        opening, frame = env.socket_frame()
+        true.append((frame.T @ (env.plug_tip()[0] - opening))[:2])
+    env.close()
+    true = np.array(true)
+    assert np.abs(true).max() > 0.002  # the demo starts off the axis
+    # The labels take the plug's last axis for the hole's: near the hole they are the true
+    # offsets up to the plug's play in it (0.25 mm); 5 cm above, the two axes' angle adds ~1 mm.
+    np.testing.assert_allclose(offsets[:n], true, atol=0.0015)
+    np.testing.assert_allclose(offsets[n - 10 : n], true[-10:], atol=0.0003)
+
+
 def test_images_are_stored_compressed(recorded):
     out, _ = recorded
     with h5py.File(out / "data" / "main_data.hdf5", "r") as file:

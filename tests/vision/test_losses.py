@@ -11,12 +11,13 @@ from reward_vision.losses import (
     feature_covariance_loss,
     feature_mean_loss,
     noise_invariance_loss,
+    offset_loss,
     soft_target_cross_entropy,
     soft_targets,
     total_loss,
     weight_l2,
 )
-from reward_vision.model import InsertionClassifier
+from reward_vision.model import ArchitectureConfig, InsertionClassifier
 
 
 def test_soft_targets():
@@ -94,3 +95,36 @@ def test_total_loss_is_the_weighted_sum():
     default = LossWeights()
     assert (default.l2, default.mean, default.covariance, default.noise) == (1e-3, 1e-2, 1, 1)
     assert default.soft_positive == 0.999
+
+
+def test_offset_loss_counts_the_known_offsets_only():
+    predicted = torch.tensor([[1.0, 2.0], [0.0, 0.0], [5.0, 5.0]], requires_grad=True)
+    offset = torch.tensor([[0.01, 0.0], [0.0, -0.02], [float("nan"), float("nan")]])
+    # in units of 1 cm: (1-1)^2 + (2-0)^2 = 4 and 0 + (0+2)^2 = 4; the NaN row left out
+    loss = offset_loss(predicted, offset, scale=0.01)
+    assert float(loss) == pytest.approx(4.0)
+    loss.backward()
+    assert predicted.grad[2].abs().sum() == 0.0 and predicted.grad[0, 1] > 0
+    unknown = torch.full((2, 2), float("nan"))
+    none_known = offset_loss(predicted[:2], unknown)
+    assert float(none_known) == 0.0 and none_known.requires_grad
+
+
+def test_total_loss_adds_the_offset_term_only_when_weighted():
+    torch.manual_seed(0)
+    model = InsertionClassifier(ArchitectureConfig(offset_outputs=2))
+    x = torch.rand(4, 3, 128, 128)
+    f, logits = model(x)
+    labels = torch.tensor([True, False, True, False])
+    offset = torch.tensor([[0.003, -0.001], [float("nan")] * 2, [0.0, 0.002], [float("nan")] * 2])
+    plain, terms = total_loss(model, logits, labels, f, f, LossWeights())
+    assert "offset" not in terms
+    w = LossWeights(offset=0.5)
+    total, terms = total_loss(model, logits, labels, f, f, w, offset)
+    expected = offset_loss(model.offset_from_features(f), offset, w.offset_scale)
+    assert terms["offset"] == pytest.approx(float(expected))
+    assert float(total) == pytest.approx(float(plain) + 0.5 * float(expected), rel=1e-6)
+    with pytest.raises(ValueError, match="no offsets were given"):
+        total_loss(model, logits, labels, f, f, w)
+    with pytest.raises(ValueError, match="no offset head"):
+        total_loss(InsertionClassifier(), logits, labels, f, f, w, offset)

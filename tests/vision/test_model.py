@@ -20,6 +20,17 @@ def test_architecture_is_the_papers():
     assert f.shape == (4, 8) and logit.shape == (4,)
 
 
+def test_offset_head_is_optional_and_leaves_the_papers_network_as_it_is():
+    paper = InsertionClassifier()
+    assert not hasattr(paper, "offset")
+    assert not any(k.startswith("offset") for k in paper.state_dict())
+    with_head = InsertionClassifier(ArchitectureConfig(offset_outputs=2))
+    assert (with_head.offset.in_features, with_head.offset.out_features) == (8, 2)
+    f, _ = with_head(torch.rand(3, 3, 128, 128))
+    assert with_head.offset_from_features(f).shape == (3, 2)
+    assert ArchitectureConfig.from_dict(with_head.arch.to_dict()) == with_head.arch
+
+
 def test_fused_forward_equals_each_model():
     torch.manual_seed(0)
     models = [InsertionClassifier().eval() for _ in range(2)]

@@ -1,5 +1,6 @@
 """Training and evaluation end to end on a tiny Minari dataset, through the CLI."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -86,3 +87,39 @@ def test_training_needs_both_classes(tiny_data):
     neg = LabelledImages(tiny_data.images, np.zeros(len(tiny_data), bool), tiny_data.episodes)
     with pytest.raises(DataError, match="both inserted and not-inserted"):
         train_ensemble(neg, TrainConfig(steps=1), progress=False)
+
+
+def test_offset_term_is_learnt_and_saved(tiny_data, tmp_path):
+    """Offsets known on half the episodes (here a function of the image, so learnable): the
+    trained head predicts them better than the untrained one, and the ensemble reloads."""
+    from reward_vision import ArchitectureConfig, InsertionClassifier, LossWeights
+    from reward_vision.data import DataError
+    from reward_vision.losses import offset_loss
+
+    torch.set_num_threads(1)
+    brightness = tiny_data.images.reshape(len(tiny_data), -1).mean(1) / 255.0
+    scaled = 0.01 * (brightness - brightness.mean()) / brightness.std()
+    offset = np.c_[scaled, np.zeros(len(tiny_data))].astype(np.float32)
+    offset[~np.isin(tiny_data.episodes, tiny_data.episode_ids[::2])] = np.nan
+    arch = ArchitectureConfig(offset_outputs=2)
+    cfg = TrainConfig(steps=400, batch_size=8, loss=LossWeights(offset=1.0), arch=arch)
+    images = torch.from_numpy(tiny_data.images)
+
+    def error(model):
+        with torch.no_grad():
+            f, _ = model(images_to_tensor(images))
+            return float(offset_loss(model.offset_from_features(f), torch.from_numpy(offset)))
+
+    torch.manual_seed(0)
+    before = error(InsertionClassifier(arch))
+    model, _ = train_model(images, tiny_data.inserted, cfg, 0, False, offsets=offset)
+    assert error(model) < 0.5 * before
+    data = dataclasses.replace(tiny_data, offset=offset)
+    short = dataclasses.replace(cfg, steps=2, seeds=(0,))
+    _, report = train_ensemble(data, short, tmp_path / "m", progress=False)
+    assert "offset" in report.history[0][-1]
+    assert RewardEnsemble.load(tmp_path / "m").arch.offset_outputs == 2
+    with pytest.raises(DataError, match="no offsets"):
+        train_ensemble(tiny_data, short, progress=False)
+    with pytest.raises(DataError, match="offset must be"):
+        dataclasses.replace(tiny_data, offset=offset[:-1])

@@ -42,6 +42,9 @@ class LabelledImages:
     pan: np.ndarray | None = None
     """(N,) float32 socket pan angle, where the source has it."""
     source: str = ""
+    offset: np.ndarray | None = None
+    """(N, 2) float32 offset of the plug from the hole's axis (m), NaN where it is not known;
+    the target of the (optional) offset loss. The caller fills it (the task knows how)."""
 
     def __post_init__(self) -> None:
         n = len(self.images)
@@ -53,6 +56,8 @@ class LabelledImages:
             raise DataError("images, inserted and episodes must have the same length")
         if self.pan is not None and len(self.pan) != n:
             raise DataError("pan must have one entry per image")
+        if self.offset is not None and (self.offset.ndim != 2 or len(self.offset) != n):
+            raise DataError(f"offset must be (N, k) with N = {n} images, got {self.offset.shape}")
 
     def __len__(self) -> int:
         return len(self.images)
@@ -69,6 +74,7 @@ class LabelledImages:
             self.episodes[mask],
             None if self.pan is None else self.pan[mask],
             self.source,
+            None if self.offset is None else self.offset[mask],
         )
 
 

@@ -5,6 +5,11 @@
       + lambda_mu    |E_b f(x)|^2                   feature_mean_loss          (lambda_mu = 1e-2)
       + lambda_Sigma |E_b f(x) f(x)^T - I|^2        feature_covariance_loss    (lambda_Sigma = 1)
       + lambda_sigma |f(x) - f(nu(x))|^2            noise_invariance_loss      (lambda_sigma = 1)
+      + lambda_o     |h(f(x)) - o|^2 / s^2          offset_loss                (not the paper's; 0)
+
+The last term is ours and off by default: a linear head h predicts the plug's offset o across
+the hole's axis (m, scaled by s = 1 cm) on the images where it is known (the positive demos:
+the hole is where each ends), so that the features keep where the hole is.
 
 ``total_loss`` adds them with the weights of ``LossWeights``. Conventions where the paper is terse:
 - the cross-entropy is the binary one on the single logit, averaged over the batch;
@@ -36,6 +41,10 @@ class LossWeights:
     mean: float = 1e-2
     covariance: float = 1.0
     noise: float = 1.0
+    offset: float = 0.0
+    """lambda_o of the offset term (not in the paper; needs a classifier with an offset head)."""
+    offset_scale: float = 0.01
+    """s: metres per unit of the offset term's squared error."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -82,6 +91,16 @@ def noise_invariance_loss(features: torch.Tensor, noisy_features: torch.Tensor) 
     return (features - noisy_features).pow(2).sum(-1).mean()
 
 
+def offset_loss(predicted: torch.Tensor, offset: torch.Tensor, scale: float = 0.01) -> torch.Tensor:
+    """Mean over the rows whose offset is known (finite) of |predicted - offset / scale|^2;
+    0 when no row's is (a batch of negative demos' images)."""
+    known = torch.isfinite(offset).all(-1)
+    if not known.any():
+        return predicted.sum() * 0.0
+    target = offset[known].to(predicted.dtype) / scale
+    return (predicted[known] - target).pow(2).sum(-1).mean()
+
+
 def total_loss(
     model: nn.Module,
     logits: torch.Tensor,
@@ -89,8 +108,10 @@ def total_loss(
     features: torch.Tensor,
     noisy_features: torch.Tensor,
     weights: LossWeights | None = None,
+    offset: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """The weighted sum of the five terms, and each (unweighted) term for logging."""
+    """The weighted sum of the terms, and each (unweighted) term for logging. ``offset`` (B, 2),
+    NaN where unknown, is needed when the offset term's weight is not 0."""
     w = weights or LossWeights()
     terms = {
         "ce": soft_target_cross_entropy(logits, labels, w.soft_positive),
@@ -106,4 +127,10 @@ def total_loss(
         + w.covariance * terms["covariance"]
         + w.noise * terms["noise"]
     )
+    if w.offset:
+        if offset is None:
+            raise ValueError("the offset term's weight is set, but no offsets were given")
+        predicted = model.offset_from_features(features)
+        terms["offset"] = offset_loss(predicted, offset, w.offset_scale)
+        total = total + w.offset * terms["offset"]
     return total, {k: float(v.detach()) for k, v in terms.items()}

@@ -2,7 +2,9 @@
 
 Input RGB 128x128 in [0, 1] (NCHW float); three conv layers, kernel 5, stride 3, channels
 16 / 32 / 16, ReLU; flatten; linear to 8 (the feature layer, no activation: these are the
-features the agent sees); linear 32 + ReLU; linear 1 (the insertion logit).
+features the agent sees); linear 32 + ReLU; linear 1 (the insertion logit). Not in the paper,
+off by default: a linear head from the features to the plug's offset from the hole's axis
+(``offset_outputs``), trained beside the logit so that the features keep the offset.
 
 With no padding the spatial sizes are 128 -> 42 -> 13 -> 3, so the flattened size is 16*3*3 = 144.
 """
@@ -29,6 +31,9 @@ class ArchitectureConfig:
     """Size of the feature layer (the agent's visual features)."""
     hidden_dim: int = 32
     """Size of the ReLU layer between the features and the logit."""
+    offset_outputs: int = 0
+    """Outputs of the linear offset head on the features (2: the offset across the hole's
+    axis); 0, the paper's network, has none."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -68,6 +73,8 @@ class InsertionClassifier(nn.Module):
         self.head = nn.Sequential(
             nn.Linear(arch.feature_dim, arch.hidden_dim), nn.ReLU(), nn.Linear(arch.hidden_dim, 1)
         )
+        if arch.offset_outputs:
+            self.offset = nn.Linear(arch.feature_dim, arch.offset_outputs)
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """f(x): (B, 3, H, W) float in [0, 1] -> (B, feature_dim)."""
@@ -76,6 +83,12 @@ class InsertionClassifier(nn.Module):
     def logit_from_features(self, f: torch.Tensor) -> torch.Tensor:
         """g's logit from features: (B, feature_dim) -> (B,)."""
         return self.head(f).squeeze(-1)
+
+    def offset_from_features(self, f: torch.Tensor) -> torch.Tensor:
+        """The offset head's prediction: (B, feature_dim) -> (B, offset_outputs)."""
+        if not self.arch.offset_outputs:
+            raise ValueError("this classifier has no offset head (offset_outputs=0)")
+        return self.offset(f)
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Return (features (B, 8), logits (B,))."""

@@ -101,8 +101,15 @@ def train_model(
     seed: int,
     progress: bool = True,
     desc: str = "model",
+    offsets: np.ndarray | None = None,
 ) -> tuple[InsertionClassifier, list[dict[str, float]]]:
-    """Train one classifier on (N, H, W, 3) uint8 images with boolean labels."""
+    """Train one classifier on (N, H, W, 3) uint8 images with boolean labels (and, for the
+    offset term, (N, 2) offsets, NaN where unknown)."""
+    if config.loss.offset and not config.arch.offset_outputs:
+        raise ValueError("the offset term needs a classifier with an offset head (offset_outputs)")
+    if config.loss.offset and offsets is None:
+        raise DataError("the offset term's weight is set, but the data have no offsets")
+    offsets_t = None if offsets is None else torch.from_numpy(np.asarray(offsets, np.float32))
     torch.manual_seed(seed)
     model = InsertionClassifier(config.arch).to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
@@ -118,8 +125,9 @@ def train_model(
         xn = image_noise(x, gen)
         f_all, logits_all = model(torch.cat([x, xn]))
         b = len(idx)
+        offset = None if offsets_t is None else offsets_t[idx]
         loss, terms = total_loss(
-            model, logits_all[:b], labels_t[idx], f_all[:b], f_all[b:], config.loss
+            model, logits_all[:b], labels_t[idx], f_all[:b], f_all[b:], config.loss, offset
         )
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -159,7 +167,9 @@ def train_ensemble(
     try:
         for k, seed in enumerate(config.seeds):
             desc = f"model {k + 1}/{len(config.seeds)} (seed {seed})"
-            model, hist = train_model(images, train.inserted, config, seed, progress, desc)
+            model, hist = train_model(
+                images, train.inserted, config, seed, progress, desc, train.offset
+            )
             models.append(model)
             history.append(hist)
     finally:

@@ -28,6 +28,7 @@ _EXPORTS = {
     "DemoRecorder": "recording",
     "collect_demos": "recording",
     "load_demos": "recording",
+    "hole_offsets": "offset_labels",
 }
 __all__ = sorted(_EXPORTS)
 
