@@ -27,7 +27,8 @@ import numpy as np
 from reward_vision import RewardEnsemble, linear_probe
 
 INPUTS = ("visual features", "joint state", "both")
-#: The frames of the offset probe: tip height above the face (m) and distance off the axis (m).
+#: The frames of the offset probe: the tip near the face (the offset loss's frames, m), and at
+#: most this far off the axis (m).
 NEAR_FACE = (-0.003, 0.020)
 NEAR_AXIS = 0.006
 
@@ -91,22 +92,12 @@ def tip_in_socket_frame(env_id: str, episodes: list[dict[str, np.ndarray]]) -> l
     """Per episode, the plug tip in the socket frame (T+1, 3; m; z above the opening's plane),
     from the recorded joint positions (the state's first 7) and socket pose."""
     import gymnasium as gym
-    import mujoco
 
-    import insertion_envs  # noqa: F401  (registers the envs)
+    from insertion_envs.demos.offset_labels import tip_in_socket_frame as tips_of
 
-    env = gym.make(env_id).unwrapped
+    env = gym.make(env_id, use_camera=False).unwrapped
     env.reset(seed=0)
-    tips = []
-    for ep in episodes:
-        local = np.empty((len(ep["state"]), 3))
-        for t, state in enumerate(ep["state"]):
-            env.set_socket_pose(ep["pan"][t], ep["tilt"][t])
-            env.data.qpos[env.arm_qpos_adr] = state[:7]
-            mujoco.mj_kinematics(env.model, env.data)
-            opening, frame = env.socket_frame()
-            local[t] = frame.T @ (env.plug_tip()[0] - opening)
-        tips.append(local)
+    tips = [tips_of(env, ep["state"][:, :7], ep["pan"], ep["tilt"]) for ep in episodes]
     env.close()
     return tips
 

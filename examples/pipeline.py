@@ -69,8 +69,9 @@ class PipelineConfig:
     """Optimiser steps per reward classifier."""
     reward_offset_weight: float = 0.0
     """Not in the paper: weight of the classifiers' offset loss, which keeps in the features
-    the plug's offset from the hole (labels from the positive demos' last poses,
-    ``insertion_envs.demos.hole_offsets``); 0, the paper's classifiers, has none."""
+    the plug's offset from the hole near the socket's face (labels from the demos' recorded
+    joints and socket pose, ``insertion_envs.demos.hole_offsets``); 0, the paper's
+    classifiers, has none."""
     eval_episodes: int = 20
     """Greedy episodes of the final policy, scored on ground truth."""
     seed: int = 0

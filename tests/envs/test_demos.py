@@ -250,36 +250,61 @@ def test_dataset_round_trips_with_images_labels_and_progress(recorded):
             np.testing.assert_array_equal(infos["progress"], 0.0)
 
 
-def test_hole_offsets_are_the_plugs_offset_from_the_hole(recorded):
-    """The positive demo's labels come from its joints alone; on the fixed socket they match
-    the true offset from the hole's axis, within the hole's play; the negative's are NaN."""
-    import mujoco
-
+def test_hole_offsets_label_the_frames_near_the_face(recorded):
+    """Both demos' frames near the socket's face get the tip's offset across the hole's axis
+    (the positive's last such frame is in the hole: 0 up to the plug's play); the others NaN."""
     from insertion_envs.demos import hole_offsets
+    from insertion_envs.demos.offset_labels import NEAR_FACE, tip_in_socket_frame
 
     out, _ = recorded
     demos = load_demos(out)
     offsets = hole_offsets("PegInsertFixed-v0", demos)
-    positive, negative = demos.iterate_episodes()
-    n = len(positive.observations["state"])
-    assert offsets.shape == (n + len(negative.observations["state"]), 2)
-    assert np.isnan(offsets[n:]).all() and np.isfinite(offsets[:n]).all()
-    np.testing.assert_allclose(offsets[n - 1], 0.0, atol=1e-12)  # the last pose: in the hole
     env = gym.make("PegInsertFixed-v0", use_camera=False).unwrapped
     env.reset(seed=0)
-    true = []
-    for q in positive.observations["state"][:, :7]:
-        env.data.qpos[env.arm_qpos_adr] = q
-        mujoco.mj_kinematics(env.model, env.data)
-        opening, frame = env.socket_frame()
-        true.append((frame.T @ (env.plug_tip()[0] - opening))[:2])
+    start = 0
+    for ep in demos.iterate_episodes():
+        pose = ep.infos["socket_pose"]
+        tip = tip_in_socket_frame(env, ep.observations["state"][:, :7], pose["pan"], pose["tilt"])
+        rows = offsets[start : start + len(tip)]
+        start += len(tip)
+        near = (tip[:, 2] > NEAR_FACE[0]) & (tip[:, 2] < NEAR_FACE[1])
+        assert near.any() and not near.all()  # from 5 cm above down to the face
+        assert np.isnan(rows[~near]).all()
+        np.testing.assert_array_equal(rows[near], tip[near, :2])
+        if ep.infos["positive"][0]:  # its last frame near the face: entering the hole
+            assert np.abs(rows[np.flatnonzero(near)[-1]]).max() < 0.0005
     env.close()
-    true = np.array(true)
-    assert np.abs(true).max() > 0.002  # the demo starts off the axis
-    # The labels take the plug's last axis for the hole's: near the hole they are the true
-    # offsets up to the plug's play in it (0.25 mm); 5 cm above, the two axes' angle adds ~1 mm.
-    np.testing.assert_allclose(offsets[:n], true, atol=0.0015)
-    np.testing.assert_allclose(offsets[n - 10 : n], true[-10:], atol=0.0003)
+    assert start == len(offsets)
+
+
+def test_tip_in_socket_frame_is_the_live_tip():
+    """Recomputed from the recorded joints and socket pose, the tip is where it was."""
+    import mujoco
+
+    from insertion_envs.demos.offset_labels import tip_in_socket_frame
+
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    base = env.unwrapped
+    for seed in (3, 4):
+        obs, info = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        qpos, pans, tilts, live = [], [], [], []
+        for _ in range(6):
+            # after a step the sites are those of the last substep's start: bring them to the
+            # recorded joint positions
+            mujoco.mj_kinematics(base.model, base.data)
+            opening, frame = base.socket_frame()
+            live.append(frame.T @ (base.plug_tip()[0] - opening))
+            qpos.append(obs["state"][:7])
+            pans.append(info["socket_pose"]["pan"])
+            tilts.append(info["socket_pose"]["tilt"])
+            obs, _, _, _, info = env.step(rng.uniform(-0.1, 0.1, 7))
+        other = gym.make("PegInsertRandom-v0", use_camera=False).unwrapped
+        other.reset(seed=99)  # another socket pose: the recorded one must be taken
+        tips = tip_in_socket_frame(other, np.array(qpos), np.array(pans), np.array(tilts))
+        other.close()
+        np.testing.assert_allclose(tips, np.array(live), atol=1e-9)
+    env.close()
 
 
 def test_images_are_stored_compressed(recorded):

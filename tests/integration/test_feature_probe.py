@@ -6,7 +6,6 @@ import os
 import sys
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -59,42 +58,6 @@ def test_too_few_episodes_is_an_error(tmp_path, monkeypatch):
     make_minari_dataset("probe/two-v0", 1, 1, seed=1, steps=4)
     with pytest.raises(ValueError, match="2 episodes; a probe needs at least 4"):
         feature_probe.load_episodes(os.fspath(tmp_path / "probe" / "two-v0"))
-
-
-def _recorded_episode(env, seed: int, steps: int = 5) -> tuple[dict, np.ndarray]:
-    """An episode's state and socket pose as the recorder keeps them, and the true tip in the
-    socket frame at each of its frames."""
-    obs, info = env.reset(seed=seed)
-    base, rng = env.unwrapped, np.random.default_rng(seed)
-    states, pans, tilts, tips = [], [], [], []
-    for t in range(steps + 1):
-        # after a step the site positions are those of the last substep's start: bring them
-        # to the recorded joint positions
-        mujoco.mj_kinematics(base.model, base.data)
-        opening, frame = base.socket_frame()
-        tips.append(frame.T @ (base.plug_tip()[0] - opening))
-        states.append(obs["state"])
-        pans.append(info["socket_pose"]["pan"])
-        tilts.append(info["socket_pose"]["tilt"])
-        if t < steps:
-            obs, _, _, _, info = env.step(rng.uniform(-0.1, 0.1, 7))
-    episode = {"state": np.array(states), "pan": np.array(pans), "tilt": np.array(tilts)}
-    return episode, np.array(tips)
-
-
-def test_tip_is_recomputed_from_the_recorded_joints_and_socket_pose():
-    import gymnasium as gym
-
-    import insertion_envs  # noqa: F401
-
-    env = gym.make("PegInsertRandom-v0", use_camera=False)
-    recorded = [_recorded_episode(env, seed) for seed in (3, 4)]
-    env.close()
-    tips = feature_probe.tip_in_socket_frame("PegInsertRandom-v0", [ep for ep, _ in recorded])
-    for tip, (_, true_tip) in zip(tips, recorded, strict=True):
-        np.testing.assert_allclose(tip, true_tip, atol=1e-9)
-    # the two episodes' sockets differ, so a recomputation that ignored the pose would fail
-    assert np.abs(recorded[0][1][0] - recorded[1][1][0]).max() > 1e-3
 
 
 class _OffsetEncoder:

@@ -147,3 +147,19 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     # Ground truth never ends the agent's episodes: only the visual reward does.
     assert env.unwrapped.terminate_on_success is False and env.terminate_on_success is True
     assert sum(d.positive for d in demos) == 3
+
+
+def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
+    """With ``reward_offset_weight`` the classifiers get the offset head and train its term on
+    the demos' labels (the same demos; the paper's classifiers have neither)."""
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    (shared / "demos").symlink_to(tiny_run / "demos")
+    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_steps=3, reward_offset_weight=1.0)
+    ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
+    assert ensemble.arch.offset_outputs == 2
+    saved = json.loads((shared / "reward_models" / "config.json").read_text())
+    assert saved["training"]["loss"]["offset"] == 1.0
+    assert all("offset" in losses for losses in saved["final_losses"])
+    plain = json.loads((tiny_run / "reward_models" / "config.json").read_text())
+    assert plain["architecture"]["offset_outputs"] == 0

@@ -98,7 +98,7 @@ def test_offset_term_is_learnt_and_saved(tiny_data, tmp_path):
 
     torch.set_num_threads(1)
     brightness = tiny_data.images.reshape(len(tiny_data), -1).mean(1) / 255.0
-    scaled = 0.01 * (brightness - brightness.mean()) / brightness.std()
+    scaled = 0.002 * (brightness - brightness.mean()) / brightness.std()
     offset = np.c_[scaled, np.zeros(len(tiny_data))].astype(np.float32)
     offset[~np.isin(tiny_data.episodes, tiny_data.episode_ids[::2])] = np.nan
     arch = ArchitectureConfig(offset_outputs=2)

@@ -8,8 +8,8 @@
       + lambda_o     |h(f(x)) - o|^2 / s^2          offset_loss                (not the paper's; 0)
 
 The last term is ours and off by default: a linear head h predicts the plug's offset o across
-the hole's axis (m, scaled by s = 1 cm) on the images where it is known (the positive demos:
-the hole is where each ends), so that the features keep where the hole is.
+the hole's axis (m, scaled by s = 2 mm) on the images where it is known (for the insertion
+tasks, the demos' frames near the socket's face), so that the features keep where the hole is.
 
 ``total_loss`` adds them with the weights of ``LossWeights``. Conventions where the paper is terse:
 - the cross-entropy is the binary one on the single logit, averaged over the batch;
@@ -43,7 +43,7 @@ class LossWeights:
     noise: float = 1.0
     offset: float = 0.0
     """lambda_o of the offset term (not in the paper; needs a classifier with an offset head)."""
-    offset_scale: float = 0.01
+    offset_scale: float = 0.002
     """s: metres per unit of the offset term's squared error."""
 
     def to_dict(self) -> dict:
@@ -91,7 +91,9 @@ def noise_invariance_loss(features: torch.Tensor, noisy_features: torch.Tensor) 
     return (features - noisy_features).pow(2).sum(-1).mean()
 
 
-def offset_loss(predicted: torch.Tensor, offset: torch.Tensor, scale: float = 0.01) -> torch.Tensor:
+def offset_loss(
+    predicted: torch.Tensor, offset: torch.Tensor, scale: float = 0.002
+) -> torch.Tensor:
     """Mean over the rows whose offset is known (finite) of |predicted - offset / scale|^2;
     0 when no row's is (a batch of negative demos' images)."""
     known = torch.isfinite(offset).all(-1)

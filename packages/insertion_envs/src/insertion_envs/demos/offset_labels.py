@@ -1,15 +1,16 @@
-"""Where the hole was, seen from each frame of a positive demonstration.
+"""Where the hole was, seen from each frame of a demonstration.
 
-A positive demonstration ends with the plug in the hole, so its last pose says where the
-hole's axis is: through the plug tip, along the plug. Each earlier frame's offset from that axis
-follows from the recorded joint positions by the arm's kinematics. Nothing else is needed (not
-the socket's pose), so on a real arm the same labels come from the joint encoders alone. They
-are the targets of the reward classifier's optional offset loss (``reward_vision``), which
-keeps in the visual features how far, and which way, the plug is off the hole.
+The policy sees the socket only through the reward classifier's 8 visual features, and those
+are trained to tell inserted from not: nothing asks them to keep which way the plug is off the
+hole. On the random peg socket they kept the offset across the wrist camera's line of sight and
+lost the one along it (docs/RESULTS.md), and the agent's plug stopped on the face on that side.
+These labels are the targets of the classifier's optional offset loss (``reward_vision``).
 
-Offsets are in the last frame's flange axes (x, y across the plug; at reset the flange's x is
-the socket's x, the wrist camera's side), in metres. Negative demonstrations end anywhere, so
-their frames get NaN.
+A demonstration records the joint positions and the socket's pan and tilt at every frame (on a
+real arm the pan-tilt unit's angles are what the experimenter set), so the plug tip's place in
+the socket frame follows by the arm's kinematics. The label is its offset across the hole's axis
+(socket frame x, y; +x is the wrist camera's side at reset), on the frames with the tip near the
+socket's face, positive and negative demonstrations alike; NaN elsewhere.
 """
 
 from __future__ import annotations
@@ -19,32 +20,45 @@ import minari
 import mujoco
 import numpy as np
 
+from insertion_envs.base_env import InsertionEnv
 
-def hole_offsets(env_id: str, demos: minari.MinariDataset) -> np.ndarray:
-    """(N, 2) offsets of the plug tip from the hole's axis, one row per recorded frame in the
-    order the dataset iterates them (episodes, then steps; N counts every observation,
-    the reset's included); NaN on the negative demonstrations' frames."""
+#: Frames labelled: the tip from 3 mm below to 20 mm above the opening's plane (m), where the
+#: policy must find the hole; the approach from 50 mm is left to the classification.
+NEAR_FACE = (-0.003, 0.020)
+
+
+def tip_in_socket_frame(
+    env: InsertionEnv, qpos: np.ndarray, pan: np.ndarray, tilt: np.ndarray
+) -> np.ndarray:
+    """The plug tip in the socket frame (T, 3; m; z above the opening's plane) for each
+    recorded arm configuration ``qpos`` (T, 7) and socket pose (``pan``, ``tilt``, rad).
+    ``env`` (unwrapped) is used for its kinematics only; its simulation state is overwritten."""
+    local = np.empty((len(qpos), 3))
+    for t, q in enumerate(qpos):
+        env.set_socket_pose(float(pan[t]), float(tilt[t]))
+        env.data.qpos[env.arm_qpos_adr] = q
+        mujoco.mj_kinematics(env.model, env.data)
+        opening, frame = env.socket_frame()
+        local[t] = frame.T @ (env.plug_tip()[0] - opening)
+    return local
+
+
+def hole_offsets(
+    env_id: str, demos: minari.MinariDataset, near_face: tuple[float, float] = NEAR_FACE
+) -> np.ndarray:
+    """(N, 2) offsets (m) of the plug tip across the hole's axis, one row per recorded frame in
+    the order the dataset iterates them (episodes, then steps, the reset's frame included);
+    NaN where the tip is not within ``near_face`` of the opening's plane."""
     env = gym.make(env_id, use_camera=False).unwrapped
     env.reset(seed=0)
     try:
         rows = []
         for ep in demos.iterate_episodes():
+            pose = ep.infos["socket_pose"]
             qpos = np.asarray(ep.observations["state"])[:, :7]
-            if not bool(ep.infos["positive"][0]):
-                rows.append(np.full((len(qpos), 2), np.nan))
-                continue
-            tips, flange = _tip_positions(env, qpos)
-            rows.append((tips - tips[-1]) @ flange[:, :2])
+            tip = tip_in_socket_frame(env, qpos, pose["pan"], pose["tilt"])
+            near = (tip[:, 2] > near_face[0]) & (tip[:, 2] < near_face[1])
+            rows.append(np.where(near[:, None], tip[:, :2], np.nan))
         return np.concatenate(rows)
     finally:
         env.close()
-
-
-def _tip_positions(env, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The plug tip (T, 3) at each joint configuration, and the flange's axes at the last."""
-    tips = np.empty((len(qpos), 3))
-    for t, q in enumerate(qpos):
-        env.data.qpos[env.arm_qpos_adr] = q
-        mujoco.mj_kinematics(env.model, env.data)
-        tips[t], flange = env.plug_tip()
-    return tips, flange
