@@ -103,10 +103,14 @@ def tip_in_socket_frame(env_id: str, episodes: list[dict[str, np.ndarray]]) -> l
 
 
 def offset_probe(
-    episodes: list[dict[str, np.ndarray]], ensemble: RewardEnsemble, tips: list[np.ndarray]
+    episodes: list[dict[str, np.ndarray]],
+    ensemble: RewardEnsemble,
+    tips: list[np.ndarray],
+    test_episodes: list[int] | None = None,
 ) -> list[dict]:
     """R^2 rows: (target x or y offset, input) on the frames near the face and the axis; RMSE
-    in metres. Even-numbered episodes fit, odd ones test, as in :func:`probe`."""
+    in metres. Even-numbered episodes fit, odd ones test, as in :func:`probe`; or, given
+    ``test_episodes`` (e.g. the classifiers' held-out ones), those test and the rest fit."""
     features = np.concatenate([ensemble.features(ep["image"]) for ep in episodes])
     state = np.concatenate([ep["state"] for ep in episodes])
     tip = np.concatenate(tips)
@@ -116,9 +120,12 @@ def offset_probe(
         & (tip[:, 2] < NEAR_FACE[1])
         & (np.linalg.norm(tip[:, :2], axis=1) < NEAR_AXIS)
     )
-    train = episode_of[near] % 2 == 0
+    if test_episodes is None:
+        train = episode_of[near] % 2 == 0
+    else:
+        train = ~np.isin(episode_of[near], test_episodes)
     if train.all() or not train.any():
-        raise ValueError("no frames near the socket's face in the even or in the odd episodes")
+        raise ValueError("no frames near the socket's face in the fitting or in the test episodes")
     x = {"visual features": features[near], "joint state": state[near]}
     x["both"] = np.concatenate([x["visual features"], x["joint state"]], axis=1)
     rows = []
@@ -160,6 +167,10 @@ def main() -> None:
     parser.add_argument("demos", help="Minari dataset: a folder, or an id")
     parser.add_argument("reward_models", type=Path, help="folder of the reward ensemble")
     parser.add_argument("--env", default="PegInsertRandom-v0", help="the demos' task")
+    parser.add_argument(
+        "--classifiers-held-out", action="store_true",
+        help="the offset probe tests on the classifiers' held-out episodes (config.json)",
+    )  # fmt: skip
     args = parser.parse_args()
     episodes = load_episodes(args.demos)
     ensemble = RewardEnsemble.load(args.reward_models)
@@ -167,12 +178,14 @@ def main() -> None:
     print(f"{len(episodes)} episodes; probes fit on the even ones, R^2 on the odd ones\n")
     print(markdown(rows) if rows else "the socket pose never varies in these demos")
     tips = tip_in_socket_frame(args.env, episodes)
+    held_out = ensemble.config.get("val_episodes") if args.classifiers_held_out else None
+    split = f"tested on the classifiers' held-out episodes {held_out}" if held_out else "even / odd"
     print(
         f"\nthe tip's offset from the hole's axis, tip {-1e3 * NEAR_FACE[0]:.0f} mm below to "
         f"{1e3 * NEAR_FACE[1]:.0f} mm above the face, "
-        f"within {1e3 * NEAR_AXIS:.0f} mm of the axis:\n"
+        f"within {1e3 * NEAR_AXIS:.0f} mm of the axis ({split}):\n"
     )
-    print(offset_markdown(offset_probe(episodes, ensemble, tips)))
+    print(offset_markdown(offset_probe(episodes, ensemble, tips, held_out)))
 
 
 if __name__ == "__main__":

@@ -84,3 +84,6 @@ def test_offset_probe_finds_an_offset_the_features_carry():
     assert by[("y", "visual features")]["r2"] < 0.5
     assert by[("x", "joint state")]["n_train"] + by[("x", "joint state")]["n_test"] <= 6 * 17
     assert "| x offset | visual features | 1.00 |" in feature_probe.offset_markdown(rows)
+    held_out = feature_probe.offset_probe(episodes, _OffsetEncoder(), tips, test_episodes=[5])
+    near = (tips[5][:, 2] < 0.02) & (np.linalg.norm(tips[5][:, :2], axis=1) < 0.006)
+    assert held_out[0]["n_test"] == int(near.sum()) and held_out[0]["r2"] > 0.99
