@@ -135,6 +135,10 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
             data = dataclasses.replace(data, offset=offsets)  # checks one row per image
             train.loss = LossWeights(offset=config.reward_offset_weight)
             train.arch = ArchitectureConfig(offset_outputs=2)
+            # the agent's features are the first model's; the second keeps the paper's loss
+            # and its veto on the reward (with the term in both, the plug held above the
+            # socket block's corners was rewarded, and an agent found it)
+            train.offset_models = (0,)
         _, report = train_ensemble(data, train, out_dir=out)
         log(f"reward classifiers: held-out metrics {_ensemble_summary(report.val_metrics)}")
     return RewardEnsemble.load(out)

@@ -150,8 +150,8 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
 
 
 def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
-    """With ``reward_offset_weight`` the classifiers get the offset head and train its term on
-    the demos' labels (the same demos; the paper's classifiers have neither)."""
+    """With ``reward_offset_weight`` the classifiers get the offset head and the first one trains
+    its term on the demos' labels (the same demos; the paper's classifiers have neither)."""
     shared = tmp_path / "shared"
     shared.mkdir()
     (shared / "demos").symlink_to(tiny_run / "demos")
@@ -160,6 +160,8 @@ def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
     assert ensemble.arch.offset_outputs == 2
     saved = json.loads((shared / "reward_models" / "config.json").read_text())
     assert saved["training"]["loss"]["offset"] == 1.0
-    assert all("offset" in losses for losses in saved["final_losses"])
+    # the first model's features carry it; the second keeps the paper's loss and its veto
+    assert saved["training"]["offset_models"] == [0]
+    assert ["offset" in losses for losses in saved["final_losses"]] == [True, False]
     plain = json.loads((tiny_run / "reward_models" / "config.json").read_text())
     assert plain["architecture"]["offset_outputs"] == 0

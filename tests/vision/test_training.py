@@ -119,6 +119,11 @@ def test_offset_term_is_learnt_and_saved(tiny_data, tmp_path):
     _, report = train_ensemble(data, short, tmp_path / "m", progress=False)
     assert "offset" in report.history[0][-1]
     assert RewardEnsemble.load(tmp_path / "m").arch.offset_outputs == 2
+    first_only = dataclasses.replace(short, seeds=(0, 1), offset_models=(0,))
+    _, report = train_ensemble(data, first_only, tmp_path / "m2", progress=False)
+    assert ["offset" in h[-1] for h in report.history] == [True, False]
+    saved = json.loads((tmp_path / "m2" / "config.json").read_text())
+    assert saved["training"]["offset_models"] == [0]
     with pytest.raises(DataError, match="no offsets"):
         train_ensemble(tiny_data, short, progress=False)
     with pytest.raises(DataError, match="offset must be"):

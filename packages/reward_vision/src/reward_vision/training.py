@@ -17,7 +17,7 @@ Choices the paper leaves open, made here and recorded in config.json:
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,11 @@ class TrainConfig:
     """Reward when every model's logit exceeds this (2.0 = p 0.88)."""
     loss: LossWeights = field(default_factory=LossWeights)
     """The paper's loss weights and soft targets."""
+    offset_models: tuple[int, ...] | None = None
+    """Indices (into ``seeds``) of the models whose loss has the offset term (when its weight
+    is set); None: every model. The reward needs every model's vote, so a model left on the
+    paper's loss guards the reward against what the term may open: on the random peg, with
+    the term in both, the plug held above the socket block's corners was rewarded."""
     arch: ArchitectureConfig = field(default_factory=ArchitectureConfig)
     """The paper's architecture."""
     log_every: int = 50
@@ -66,6 +71,7 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["seeds"] = list(self.seeds)
+        d["offset_models"] = None if self.offset_models is None else list(self.offset_models)
         d["loss"] = self.loss.to_dict()
         d["arch"] = self.arch.to_dict()
         return d
@@ -167,8 +173,11 @@ def train_ensemble(
     try:
         for k, seed in enumerate(config.seeds):
             desc = f"model {k + 1}/{len(config.seeds)} (seed {seed})"
+            model_config = config
+            if config.offset_models is not None and k not in config.offset_models:
+                model_config = replace(config, loss=replace(config.loss, offset=0.0))
             model, hist = train_model(
-                images, train.inserted, config, seed, progress, desc, train.offset
+                images, train.inserted, model_config, seed, progress, desc, train.offset
             )
             models.append(model)
             history.append(hist)
