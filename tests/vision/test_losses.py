@@ -102,12 +102,12 @@ def test_offset_loss_counts_the_known_offsets_only():
     offset = torch.tensor([[0.01, 0.0], [0.0, -0.02], [float("nan"), float("nan")]])
     # in units of 1 cm: (1-1)^2 + (2-0)^2 = 4 and 0 + (0+2)^2 = 4; the NaN row left out
     loss = offset_loss(predicted, offset, scale=0.01)
-    assert float(loss) == pytest.approx(4.0)
+    assert float(loss.detach()) == pytest.approx(4.0)
     loss.backward()
     assert predicted.grad[2].abs().sum() == 0.0 and predicted.grad[0, 1] > 0
     unknown = torch.full((2, 2), float("nan"))
     none_known = offset_loss(predicted[:2], unknown)
-    assert float(none_known) == 0.0 and none_known.requires_grad
+    assert float(none_known.detach()) == 0.0 and none_known.requires_grad
 
 
 def test_total_loss_adds_the_offset_term_only_when_weighted():
