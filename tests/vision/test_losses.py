@@ -122,8 +122,8 @@ def test_total_loss_adds_the_offset_term_only_when_weighted():
     w = LossWeights(offset=0.5)
     total, terms = total_loss(model, logits, labels, f, f, w, offset)
     expected = offset_loss(model.offset_from_features(f), offset, w.offset_scale)
-    assert terms["offset"] == pytest.approx(float(expected))
-    assert float(total) == pytest.approx(float(plain) + 0.5 * float(expected), rel=1e-6)
+    assert terms["offset"] == pytest.approx(expected.item())
+    assert total.item() == pytest.approx(plain.item() + 0.5 * expected.item(), rel=1e-6)
     with pytest.raises(ValueError, match="no offsets were given"):
         total_loss(model, logits, labels, f, f, w)
     with pytest.raises(ValueError, match="no offset head"):
