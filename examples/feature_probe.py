@@ -136,30 +136,27 @@ def offset_probe(
     return rows
 
 
+def _table(header: list[str], lines: list[list[str]]) -> str:
+    rows = ["| " + " | ".join(cells) + " |" for cells in [header, *lines]]
+    return "\n".join([rows[0], "|" + "---|" * len(header), *rows[1:]])
+
+
 def offset_markdown(rows: list[dict]) -> str:
-    lines = [
-        "| target | input | held-out R^2 | RMSE (mm) | spread (mm) | frames (fit + test) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['target']} offset | {r['input']} | {r['r2']:.2f} | {1e3 * r['rmse']:.2f} | "
-            f"{1e3 * r['chance_rmse']:.2f} | {r['n_train']} + {r['n_test']} |"
-        )
-    return "\n".join(lines)
+    header = ["target", "input", "held-out R^2", "RMSE (mm)", "spread (mm)", "frames (fit + test)"]
+    return _table(header, [
+        [f"{r['target']} offset", r["input"], f"{r['r2']:.2f}", f"{1e3 * r['rmse']:.2f}",
+         f"{1e3 * r['chance_rmse']:.2f}", f"{r['n_train']} + {r['n_test']}"]
+        for r in rows
+    ])  # fmt: skip
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = [
-        "| frames | target | input | held-out R^2 | RMSE (deg) | spread (deg) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['frames']} | {r['target']} | {r['input']} | {r['r2']:.2f} | "
-            f"{np.degrees(r['rmse']):.2f} | {np.degrees(r['chance_rmse']):.2f} |"
-        )
-    return "\n".join(lines)
+    header = ["frames", "target", "input", "held-out R^2", "RMSE (deg)", "spread (deg)"]
+    return _table(header, [
+        [r["frames"], r["target"], r["input"], f"{r['r2']:.2f}",
+         f"{np.degrees(r['rmse']):.2f}", f"{np.degrees(r['chance_rmse']):.2f}"]
+        for r in rows
+    ])  # fmt: skip
 
 
 def main() -> None:
