@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from insertion_envs.demos.offset_labels import NEAR_FACE, replayed_tips
 from reward_vision import RewardEnsemble, linear_probe
 
 INPUTS = ("visual features", "joint state", "both")
-#: The frames of the offset probe: the tip near the face (the offset loss's frames, m), and at
-#: most this far off the axis (m).
-NEAR_FACE = (-0.003, 0.020)
+#: The frames of the offset probe: the tip near the face (``NEAR_FACE``, the offset loss's
+#: frames) and at most this far off the axis (m).
 NEAR_AXIS = 0.006
 
 
@@ -88,16 +88,14 @@ def probe(episodes: list[dict[str, np.ndarray]], ensemble: RewardEnsemble) -> li
     return rows
 
 
-def tip_in_socket_frame(env_id: str, episodes: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
+def episode_tips(env_id: str, episodes: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
     """Per episode, the plug tip in the socket frame (T+1, 3; m; z above the opening's plane),
     from the recorded joint positions (the state's first 7) and socket pose."""
     import gymnasium as gym
 
-    from insertion_envs.demos.offset_labels import tip_in_socket_frame as tips_of
-
     env = gym.make(env_id, use_camera=False).unwrapped
     env.reset(seed=0)
-    tips = [tips_of(env, ep["state"][:, :7], ep["pan"], ep["tilt"]) for ep in episodes]
+    tips = [replayed_tips(env, ep["state"][:, :7], ep["pan"], ep["tilt"]) for ep in episodes]
     env.close()
     return tips
 
@@ -174,7 +172,7 @@ def main() -> None:
     rows = probe(episodes, ensemble)
     print(f"{len(episodes)} episodes; probes fit on the even ones, R^2 on the odd ones\n")
     print(markdown(rows) if rows else "the socket pose never varies in these demos")
-    tips = tip_in_socket_frame(args.env, episodes)
+    tips = episode_tips(args.env, episodes)
     held_out = ensemble.config.get("val_episodes") if args.classifiers_held_out else None
     split = f"tested on the classifiers' held-out episodes {held_out}" if held_out else "even / odd"
     print(

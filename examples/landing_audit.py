@@ -54,13 +54,9 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         if inserted_at is None and info["is_success"]:
             inserted_at = steps
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
-            tip, _ = base.plug_tip()
-            opening, frame = base.socket_frame()
-            local = frame.T @ (tip - opening)
+            local = base.tip_in_socket_frame()
             landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
-    tip, _ = base.plug_tip()
-    opening, frame = base.socket_frame()
-    end = 1000.0 * (frame.T @ (tip - opening))
+    end = 1000.0 * base.tip_in_socket_frame()
     seated = info.get("prongs_seated")
     return {
         "steps": steps,

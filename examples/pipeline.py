@@ -133,12 +133,15 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
 
             offsets = hole_offsets(config.env_id, load_demos(paths.demos))
             data = dataclasses.replace(data, offset=offsets)  # checks one row per image
-            train.loss = LossWeights(offset=config.reward_offset_weight)
-            train.arch = ArchitectureConfig(offset_outputs=2)
             # the agent's features are the first model's; the second keeps the paper's loss
             # and its veto on the reward (with the term in both, the plug held above the
             # socket block's corners was rewarded, and an agent found it)
-            train.offset_models = (0,)
+            train = dataclasses.replace(
+                train,
+                loss=LossWeights(offset=config.reward_offset_weight),
+                arch=ArchitectureConfig(offset_outputs=2),
+                offset_models=(0,),
+            )
         _, report = train_ensemble(data, train, out_dir=out)
         log(f"reward classifiers: held-out metrics {_ensemble_summary(report.val_metrics)}")
     return RewardEnsemble.load(out)
@@ -221,9 +224,7 @@ class RewardAudit(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def _log_end(self, ended_by: str, inserted: bool, depth: float) -> None:
-        base = self.env.unwrapped
-        opening, frame = base.socket_frame()
-        x, y, _ = 1000.0 * (frame.T @ (base.plug_tip()[0] - opening))
+        x, y, _ = 1000.0 * self.env.unwrapped.tip_in_socket_frame()
         new = not self.ends_file.exists()
         with open(self.ends_file, "a", newline="") as f:
             writer = csv.writer(f)

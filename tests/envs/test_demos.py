@@ -254,7 +254,7 @@ def test_hole_offsets_label_the_frames_near_the_face(recorded):
     """Both demos' frames near the socket's face get the tip's offset across the hole's axis
     (the positive's last such frame is in the hole: 0 up to the plug's play); the others NaN."""
     from insertion_envs.demos import hole_offsets
-    from insertion_envs.demos.offset_labels import NEAR_FACE, tip_in_socket_frame
+    from insertion_envs.demos.offset_labels import NEAR_FACE, replayed_tips
 
     out, _ = recorded
     demos = load_demos(out)
@@ -264,7 +264,7 @@ def test_hole_offsets_label_the_frames_near_the_face(recorded):
     start = 0
     for ep in demos.iterate_episodes():
         pose = ep.infos["socket_pose"]
-        tip = tip_in_socket_frame(env, ep.observations["state"][:, :7], pose["pan"], pose["tilt"])
+        tip = replayed_tips(env, ep.observations["state"][:, :7], pose["pan"], pose["tilt"])
         rows = offsets[start : start + len(tip)]
         start += len(tip)
         near = (tip[:, 2] > NEAR_FACE[0]) & (tip[:, 2] < NEAR_FACE[1])
@@ -277,11 +277,11 @@ def test_hole_offsets_label_the_frames_near_the_face(recorded):
     assert start == len(offsets)
 
 
-def test_tip_in_socket_frame_is_the_live_tip():
+def test_replayed_tips_are_the_live_tip():
     """Recomputed from the recorded joints and socket pose, the tip is where it was."""
     import mujoco
 
-    from insertion_envs.demos.offset_labels import tip_in_socket_frame
+    from insertion_envs.demos.offset_labels import replayed_tips
 
     env = gym.make("PegInsertRandom-v0", use_camera=False)
     base = env.unwrapped
@@ -295,13 +295,14 @@ def test_tip_in_socket_frame_is_the_live_tip():
             mujoco.mj_kinematics(base.model, base.data)
             opening, frame = base.socket_frame()
             live.append(frame.T @ (base.plug_tip()[0] - opening))
+            np.testing.assert_array_equal(base.tip_in_socket_frame(), live[-1])
             qpos.append(obs["state"][:7])
             pans.append(info["socket_pose"]["pan"])
             tilts.append(info["socket_pose"]["tilt"])
             obs, _, _, _, info = env.step(rng.uniform(-0.1, 0.1, 7))
         other = gym.make("PegInsertRandom-v0", use_camera=False).unwrapped
         other.reset(seed=99)  # another socket pose: the recorded one must be taken
-        tips = tip_in_socket_frame(other, np.array(qpos), np.array(pans), np.array(tilts))
+        tips = replayed_tips(other, np.array(qpos), np.array(pans), np.array(tilts))
         other.close()
         np.testing.assert_allclose(tips, np.array(live), atol=1e-9)
     env.close()

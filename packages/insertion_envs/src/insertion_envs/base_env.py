@@ -259,6 +259,12 @@ class InsertionEnv(gym.Env, EzPickle):
         d = self.data
         return d.site_xpos[self._tip_site].copy(), d.site_xmat[self._tip_site].reshape(3, 3).copy()
 
+    def tip_in_socket_frame(self) -> np.ndarray:
+        """The plug tip in the socket frame (m): x and y across the hole's axis (+x: the wrist
+        camera's side at reset), z above the opening's plane (negative once in)."""
+        opening, frame = self.socket_frame()
+        return frame.T @ (self.plug_tip()[0] - opening)
+
     @property
     def arm_dofs(self) -> np.ndarray:
         """Indices of the seven arm joints in ``qvel`` (and Jacobian columns)."""

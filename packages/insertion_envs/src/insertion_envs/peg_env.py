@@ -89,9 +89,7 @@ class PegInsertEnv(InsertionEnv):
         add_round_hole(body, HOLE)
 
     def _insertion_state(self) -> dict[str, Any]:
-        opening, frame = self.socket_frame()
-        tip, _ = self.plug_tip()
-        local = frame.T @ (tip - opening)
+        local = self.tip_in_socket_frame()
         depth = float(-local[2])
         radial = float(np.hypot(local[0], local[1]))
         inserted = depth >= SUCCESS_DEPTH and radial < HOLE.radius

@@ -27,7 +27,7 @@ from insertion_envs.base_env import InsertionEnv
 NEAR_FACE = (-0.003, 0.020)
 
 
-def tip_in_socket_frame(
+def replayed_tips(
     env: InsertionEnv, qpos: np.ndarray, pan: np.ndarray, tilt: np.ndarray
 ) -> np.ndarray:
     """The plug tip in the socket frame (T, 3; m; z above the opening's plane) for each
@@ -38,8 +38,7 @@ def tip_in_socket_frame(
         env.set_socket_pose(float(pan[t]), float(tilt[t]))
         env.data.qpos[env.arm_qpos_adr] = q
         mujoco.mj_kinematics(env.model, env.data)
-        opening, frame = env.socket_frame()
-        local[t] = frame.T @ (env.plug_tip()[0] - opening)
+        local[t] = env.tip_in_socket_frame()
     return local
 
 
@@ -56,7 +55,7 @@ def hole_offsets(
         for ep in demos.iterate_episodes():
             pose = ep.infos["socket_pose"]
             qpos = np.asarray(ep.observations["state"])[:, :7]
-            tip = tip_in_socket_frame(env, qpos, pose["pan"], pose["tilt"])
+            tip = replayed_tips(env, qpos, pose["pan"], pose["tilt"])
             near = (tip[:, 2] > near_face[0]) & (tip[:, 2] < near_face[1])
             rows.append(np.where(near[:, None], tip[:, :2], np.nan))
         return np.concatenate(rows)

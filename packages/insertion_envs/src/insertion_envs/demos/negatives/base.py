@@ -80,9 +80,7 @@ class NegativeDemonstrator:
 
     def true_depth(self) -> float:
         """Ground-truth depth of the tip below the opening (m), for the guard."""
-        opening, frame = self.env.socket_frame()
-        tip, _ = self.env.plug_tip()
-        return float(-(frame.T @ (tip - opening))[2])
+        return float(-self.env.tip_in_socket_frame()[2])
 
     def guard_margin(self) -> float:
         """How much further in (m, ground truth) the plug tip may go before the guard: the
