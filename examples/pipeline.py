@@ -13,7 +13,6 @@ Used by ``examples/peg_demo.py`` (the README's ``make demo``) and the integratio
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import time
@@ -24,6 +23,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from training_audit import LastImage, RewardAudit
 
 import edriad_agent
 import insertion_envs  # noqa: F401  (registers the envs)
@@ -153,103 +153,6 @@ def _ensemble_summary(metrics: dict[str, Any]) -> dict[str, Any]:
     return {k: round(float(ensemble[k]), 4) for k in keys if k in ensemble}
 
 
-class RewardAudit(gym.Wrapper):
-    """Saves the wrist image of every visually rewarded step, named by the ground truth and the
-    true insertion depth (``ep0012_step017_inserted_16.2mm.png`` or
-    ``..._NOT_inserted_11.8mm.png``; negative depths are above the opening): the classifiers'
-    false positives that the agent finds are then there to look at, and a plug rewarded short
-    of the success depth is told from one beside the socket.
-
-    It also appends one row per finished episode to ``episode_ends.csv`` beside that folder:
-    how the episode ended (``visual_reward``, ``time_limit``, or the env's stop: ``success``
-    where the env itself ends on the ground truth, or a safety stop: ``workspace``,
-    ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug was truly in
-    and how deep (mm), and where the plug tip ended (``x_mm``, ``y_mm``: off the hole's axis,
-    socket frame; +x is the wrist camera's side), so the safety stops and the misses of a run can
-    be told apart. With ``camera=None`` (the state-only agent, rewarded by the ground truth)
-    only that file is written."""
-
-    FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm")
-
-    def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
-        super().__init__(env)
-        self.camera, self.folder, self.episode = camera, Path(folder), -1
-        self.folder.parent.mkdir(parents=True, exist_ok=True)
-        if camera is not None:
-            self.folder.mkdir(exist_ok=True)
-        self.ends_file = self.folder.parent / "episode_ends.csv"
-
-    def resume_at(self, episodes: int) -> None:
-        """Continue a resumed run after its checkpoint's ``episodes``: what the killed run
-        recorded past them (it replays those episodes) is dropped, rows and frames."""
-        self.episode = episodes - 1
-        if self.ends_file.exists():
-            with open(self.ends_file, newline="") as f:
-                rows = list(csv.reader(f))
-            # a file begun before the tip's place was recorded: those rows leave it empty
-            width = len(self.FIELDS)
-            kept = [list(self.FIELDS)] + [
-                r + [""] * (width - len(r)) for r in rows[1:] if int(r[0]) < episodes
-            ]
-            with open(self.ends_file, "w", newline="") as f:
-                csv.writer(f).writerows(kept)
-        for frame in self.folder.glob("ep*_step*.png"):
-            # ``step`` pads the episode to 4 digits; past 9999 it writes more.
-            if int(frame.name[2:].split("_", 1)[0]) >= episodes:
-                frame.unlink()
-
-    def reset(self, **kwargs):
-        self.episode, self.steps = self.episode + 1, 0
-        return self.env.reset(**kwargs)
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self.steps += 1
-        visual = self.camera is not None
-        if reward > 0 and visual:
-            import imageio.v3 as iio
-
-            label = "inserted" if info["is_success"] else "NOT_inserted"
-            depth = 1000.0 * float(info["insertion_depth"])
-            name = f"ep{self.episode:04d}_step{self.steps:03d}_{label}_{depth:.1f}mm.png"
-            iio.imwrite(self.folder / name, self.camera.last_image)
-        if terminated or truncated:
-            if reward > 0 and visual:
-                ended_by = "visual_reward"
-            elif terminated:
-                ended_by = str(info.get("terminated_by"))
-            else:
-                ended_by = "time_limit"
-            self._log_end(ended_by, bool(info["is_success"]), float(info["insertion_depth"]))
-        return obs, reward, terminated, truncated, info
-
-    def _log_end(self, ended_by: str, inserted: bool, depth: float) -> None:
-        x, y, _ = 1000.0 * self.env.unwrapped.tip_in_socket_frame()
-        new = not self.ends_file.exists()
-        with open(self.ends_file, "a", newline="") as f:
-            writer = csv.writer(f)
-            if new:
-                writer.writerow(self.FIELDS)
-            writer.writerow([
-                self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}",
-                f"{x:.1f}", f"{y:.1f}",
-            ])  # fmt: skip
-
-
-class _LastImage(gym.Wrapper):
-    """Keeps the last wrist image (for ``RewardAudit``)."""
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self.last_image = obs["image"]
-        return obs, info
-
-    def step(self, action):
-        obs, *rest = self.env.step(action)
-        self.last_image = obs["image"]
-        return (obs, *rest)
-
-
 def make_env(
     config: PipelineConfig, ensemble=None, audit_dir: Path | None = None, **env_kwargs
 ) -> gym.Env:
@@ -266,7 +169,7 @@ def make_env(
         from reward_vision import VisualRewardWrapper
 
         env = gym.make(config.env_id, terminate_on_success=False, **env_kwargs)
-        camera = _LastImage(env) if audit_dir is not None else env
+        camera = LastImage(env) if audit_dir is not None else env
         # the env now ends episodes only on safety stops: those steps are never rewarded
         visual = VisualRewardWrapper(
             camera, ensemble, terminate_on_success=True, env_terminates_on_failure=True

@@ -17,13 +17,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import peg_demo  # noqa: E402
 from pipeline import (  # noqa: E402
     PipelineConfig,
-    RewardAudit,
     RunPaths,
     agent_demos,
     demos_stage,
     make_env,
     reward_stage,
 )
+from training_audit import RewardAudit  # noqa: E402
 
 import edriad_agent  # noqa: E402
 from edriad_agent.runtime import native_bfloat16  # noqa: E402
