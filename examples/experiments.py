@@ -351,7 +351,15 @@ EXPERIMENTS = {
     ),
     "clip_long": Experiment(
         insertion_trial,
-        _grid(edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}),
-        "The long clip run: 30000 steps (paper: keeps improving, 98 %).",
+        _grid(
+            edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000},
+            critic_layer_norm_bfloat16={
+                "env_id": "ClipInsertRandom-v0",
+                "env_steps": 30_000,
+                "agent_overrides": LAYER_NORM_BF16,
+            },
+        ),
+        "The long clip run: 30000 steps (paper: keeps improving, 98 %), with the paper's agent "
+        "and with the LayerNorm critic (bfloat16 updates) that does not collapse.",
     ),
 }
