@@ -8,11 +8,13 @@ false insertions it still rewards.
     python examples/reward_audit.py rescore <new>/reward_models <trial>/agent/rewarded_frames
 
 ``face``: the plug held pressed on the socket's face beside the hole (or ``--height`` mm above
-it), at each given distance off the hole in 8 directions (``--directions``; 8: the socket
-frame's x and y and the diagonals), one episode each: the share of the held frames that the
+it), at each given distance off the hole in 8 directions (``--directions``; 8: the x and y of
+the scripted demonstrator's socket frame and the diagonals; for the clip that is the socket
+frame, for the round peg it is turned by about 90 degrees from it, its (a, b) about the
+socket frame's (b, -a)), one episode each: the share of the held frames that the
 ensemble rewards (none should be) and the largest of its per-frame lowest logit (the reward
 needs every logit above the threshold, 2.0 by default). ``--frames DIR`` saves each position's
-last held wrist-camera frame there (``face_<x>_<y>mm.png``, socket frame) to look at.
+last held wrist-camera frame there (``face_<x>_<y>mm.png``, in the audit's frame) to look at.
 
     python examples/reward_audit.py face \\
         <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
