@@ -313,15 +313,14 @@ class InsertionEnv(gym.Env, EzPickle):
             return "workspace"
         if _angle_from_down(flange[:, 2]) > self.max_tilt:
             return "orientation"
-        if self._beside_socket(tip):
+        if self._beside_socket():
             return "beside_socket"
         return None
 
-    def _beside_socket(self, tip: np.ndarray) -> bool:
+    def _beside_socket(self) -> bool:
         """Tip below the socket's face outside its footprint: lowered past the socket's edge,
         where a real cell has fixtures and where the wrist image looks like an insertion."""
-        opening, frame = self.socket_frame()
-        local = frame.T @ (tip - opening)
+        local = self.tip_in_socket_frame()
         half_x, half_y = self.socket_face_half_extent
         outside = abs(local[0]) > half_x or abs(local[1]) > half_y
         return bool(outside and local[2] < -BELOW_FACE_MARGIN)
