@@ -128,6 +128,9 @@ LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "bfloat16"}
 #: the ground truth: no perception between the agent and the task.
 _FIXED_STATE = {"env_id": "PegInsertFixed-v0", "vision": False, "env_steps": 4000}
 
+#: Question 5: the random clip for 5x the protocol's steps.
+_CLIP_LONG = {"env_id": "ClipInsertRandom-v0", "env_steps": 30_000}
+
 
 def _visual_features_grid(changes: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
     """Question 1's arms: each task and socket randomisation, with and without vision."""
@@ -352,12 +355,8 @@ EXPERIMENTS = {
     "clip_long": Experiment(
         insertion_trial,
         _grid(
-            edriad={"env_id": "ClipInsertRandom-v0", "env_steps": 30_000},
-            critic_layer_norm_bfloat16={
-                "env_id": "ClipInsertRandom-v0",
-                "env_steps": 30_000,
-                "agent_overrides": LAYER_NORM_BF16,
-            },
+            edriad=_CLIP_LONG,
+            critic_layer_norm_bfloat16={**_CLIP_LONG, "agent_overrides": LAYER_NORM_BF16},
         ),
         "The long clip run: 30000 steps (paper: keeps improving, 98 %), with the paper's agent "
         "and with the LayerNorm critic (bfloat16 updates) that does not collapse.",
