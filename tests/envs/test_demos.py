@@ -24,6 +24,7 @@ from insertion_envs.demos.recording import (
     load_demos,
 )
 from insertion_envs.demos.scripted import ScriptedInserter
+from insertion_envs.peg_env import HOLE
 from insertion_envs.registration import ENV_IDS
 
 #: Documented (README, ``benchmarks/demo_collection.py``, 60 episodes per variant) success rate
@@ -177,6 +178,40 @@ def test_edge_hover_weaves_across_each_edge_in_turn():
         path = _tip_path(env, demo, 3100 + i, "weave")
         across, heights = sign * path[:, axis] - edges[axis], path[:, 2]
         # in over the housing and out beyond its edge, several times ...
+        assert across.min() < -0.003 and across.max() > 0.003
+        assert np.sum(np.diff(np.sign(across)) != 0) >= 3
+        # ... coming down from well above the face to it
+        assert heights.max() > 0.004 and heights.min() < 0.001
+    env.close()
+
+
+def test_peg_slide_on_face_circles_the_hole_on_the_face():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    demo = strategies_for("PegInsertRandom-v0")["slide_on_face"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i in range(2):
+        path = _tip_path(env, demo, 3200 + i, "slide")
+        # on the face (not in the hole) near the radius drawn, for most of the slide (the
+        # believed centre is up to 2 mm off, and the tip cuts the circle's chords) ...
+        radius = np.linalg.norm(path[:, :2], axis=1)
+        assert np.mean(np.abs(path[:, 2]) < 0.0015) > 0.8
+        assert np.mean(np.abs(radius - demo.radius) < 0.004) > 0.8 and radius.min() > 0.0035
+        # ... and round the hole, over more than a quarter of a turn
+        bearings = np.unwrap(np.arctan2(path[:, 1], path[:, 0]))
+        assert np.ptp(bearings) > np.pi / 2
+    env.close()
+
+
+def test_peg_edge_hover_weaves_across_the_blocks_edges():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    demo = strategies_for("PegInsertRandom-v0")["edge_hover"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
+        path = _tip_path(env, demo, 3300 + i, "weave")
+        across, heights = sign * path[:, axis] - HOLE.half_width, path[:, 2]
+        # in over the block and out beyond its edge, several times ...
         assert across.min() < -0.003 and across.max() > 0.003
         assert np.sum(np.diff(np.sign(across)) != 0) >= 3
         # ... coming down from well above the face to it

@@ -19,18 +19,20 @@ from insertion_envs.demos.negatives.base import (
     NegativeDemonstrator,
 )
 from insertion_envs.demos.negatives.clip import (
+    ClipEdgeHover,
     ClipMissAndProbe,
+    ClipSlideOnFace,
     ClipStopShort,
     ClipTiltAndJam,
-    EdgeHover,
     MisalignedProngs,
     OneProng,
-    SlideOnFace,
 )
 from insertion_envs.demos.negatives.peg import (
     Hover,
     MissAndProbe,
     PastTheEdge,
+    PegEdgeHover,
+    PegSlideOnFace,
     PullAway,
     StopShort,
     TiltAndJam,
@@ -47,13 +49,16 @@ __all__ = [
 
 
 #: Failure strategies per task (env id prefix), by name. Collection takes them in turn, in this
-#: order: of 25 clip negatives the first 7 strategies get 3 episodes, the last 2 get 2, so the
-#: ones that guard the wrist camera's blind spots (``slide_on_face``, ``edge_hover``) come early.
+#: order: of 25 clip negatives the first 7 strategies get 3 episodes, the last 2 get 2; of 25 peg
+#: negatives the first gets 4, the others 3. The ones that guard the wrist camera's blind spots
+#: (``slide_on_face``, ``edge_hover``) come early.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
         cls.name: cls
         for cls in (
             MissAndProbe,
+            PegSlideOnFace,
+            PegEdgeHover,
             StopShort,
             TiltAndJam,
             Hover,
@@ -66,8 +71,8 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
         for cls in (
             ClipMissAndProbe,
             ClipStopShort,
-            SlideOnFace,
-            EdgeHover,
+            ClipSlideOnFace,
+            ClipEdgeHover,
             ClipTiltAndJam,
             OneProng,
             MisalignedProngs,

@@ -45,6 +45,9 @@ class NegativeDemonstrator:
     """
 
     name = "negative"
+    #: Whether the believed frame's x is the socket's own (the block's side) also for a round
+    #: plug, whose frame is otherwise any lateral one: for strategies placed by the block's edges.
+    square_to_socket = False
 
     def __init__(
         self,
@@ -66,8 +69,10 @@ class NegativeDemonstrator:
         self.centre, axis = believed_socket(self.env, position_error, axis_error)
         yaw_error = float(self.rng.normal(0.0, self.noise.yaw_std)) if is_keyed(self.env) else 0.0
         socket_x = believed_socket_x(self.env, axis, yaw_error)
-        self.basis = socket_basis(axis, socket_x)
         self.orientation = aligned_orientation(axis, socket_x)
+        if socket_x is None and self.square_to_socket:
+            socket_x = self.env.socket_frame()[1][:, 0]
+        self.basis = socket_basis(axis, socket_x)
         self.phase, self.t = "approach", 0
         self._setup()
 

@@ -6,15 +6,11 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
   the lower prong snaps in, the higher one stays on its lip;
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
-* ``slide_on_face``: lands on the housing's face 5-13 mm off the holes and slides to and fro
-  at that radius while pressing, over the face's half on the wrist camera's side (+x), where
-  the clip hides the holes from the camera (an agent trained without this negative found that
-  the reward classifiers took the clip resting on the face 5-11 mm off, on that side, for
-  inserted);
-* ``edge_hover``: goes to an edge of the housing, and weaves in and out across it while coming
-  down from 6 mm above the face to its height (an agent found that the classifiers took the
-  clip half over the housing's edge, just above the face, for inserted); the edge taken turns
-  from episode to episode (+x, -x, +y, -y).
+* ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the housing's geometry: the clip
+  slid on the face 5-13 mm off the holes on the wrist camera's side, and weaving across the
+  housing's edges (agents trained without them found that the reward classifiers took the clip
+  resting on the face 5-11 mm off on that side, and half over an edge just above the face,
+  for inserted).
 
 The clip also takes the peg's ``hover`` and ``pull_away`` as they are.
 """
@@ -25,6 +21,7 @@ import numpy as np
 
 from insertion_envs.clip_env import CLIP, HOUSING
 from insertion_envs.demos.negatives.base import NegativeDemonstrator, rotation
+from insertion_envs.demos.negatives.face import EdgeHover, SlideOnFace
 from insertion_envs.demos.negatives.peg import MissAndProbe, StopShort, TiltAndJam
 from insertion_envs.demos.scripted import PoseNoise
 
@@ -100,70 +97,20 @@ class MisalignedProngs(NegativeDemonstrator):
         return np.array([0.0, 0.0, -0.006])
 
 
-class SlideOnFace(NegativeDemonstrator):
-    """Lands on the housing's face 5-13 mm off the holes (the point between the prong tips
-    from the believed centre), presses and slides to and fro round the centre at that radius,
-    over the half of the face on the +x side of the holes (bearings -100 to +100 degrees from
-    +x; one sweep there and back in 16-24 steps, 3.2-4.8 s): the prongs stay on the face. On
-    that side, towards the wrist camera, the clip hides the holes from it, as when inserted."""
+class ClipSlideOnFace(SlideOnFace):
+    """``slide_on_face`` for the clip: 5-13 mm off the holes (the point between the prong
+    tips), pressing 2 mm, over bearings -100 to +100 degrees from +x, one sweep there and back
+    in 16-24 steps (3.2-4.8 s): the prongs stay on the face."""
 
-    name = "slide_on_face"
     radius_range = (0.005, 0.013)
-    #: Half-width (rad) of the arc swept, about the socket frame's +x.
     sweep = np.radians(100.0)
-
-    def _setup(self) -> None:
-        self.radius = self.rng.uniform(*self.radius_range)
-        self.phase_angle = self.rng.uniform(0.0, 2.0 * np.pi)
-        self.rate = self.rng.choice([-1.0, 1.0]) * 2.0 * np.pi / self.rng.uniform(16, 24)
-
-    def _on_arc(self) -> np.ndarray:
-        bearing = self.sweep * np.sin(self.phase_angle)
-        return self.radius * np.array([np.cos(bearing), np.sin(bearing)])
-
-    def target(self, local: np.ndarray) -> np.ndarray:
-        if self.phase == "approach":
-            if not self._approach(local, self._on_arc()):
-                return np.array([*self._on_arc(), 0.006])
-            self.phase = "slide"
-        self.phase_angle += self.rate
-        return np.array([*self._on_arc(), -0.002])
+    press = 0.002
+    period_range = (16, 24)
 
 
-class EdgeHover(NegativeDemonstrator):
-    """At one edge of the housing (the clip's centre over the edge: across x, the block's
-    side; along y, where a prong would be over the block's end), weaving across it 6 mm in and
-    out every 2 s and drifting along it, while coming down from 6 mm above the face to the
-    face's height over 4 s (over the block it touches the face). Each instance takes the
-    edges in turn, +x first, so that a few episodes see every side."""
+class ClipEdgeHover(EdgeHover):
+    """``edge_hover`` for the clip: across x, over the housing's side; along y, where a prong
+    would be over the block's end."""
 
-    name = "edge_hover"
-    sides = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))  # (axis, sign) of each edge, in turn
-
-    def __init__(self, env, rng=None, noise=None, speed: float = 0.03):
-        super().__init__(env, rng, noise, speed)
-        self.episodes = 0
-
-    def _setup(self) -> None:
-        self.axis, self.sign = self.sides[self.episodes % len(self.sides)]
-        self.episodes += 1
-        edges = (HOUSING.half_width, HOUSING.half_length - CLIP.half_spacing)
-        self.edge = edges[self.axis]
-        self.along = self.rng.uniform(-0.008, 0.008)
-        self.drift = self.rng.choice([-1.0, 1.0]) * 0.0005
-
-    def _point(self, across: float, along: float) -> np.ndarray:
-        point = np.zeros(2)
-        point[self.axis], point[1 - self.axis] = self.sign * across, along
-        return point
-
-    def target(self, local: np.ndarray) -> np.ndarray:
-        if self.phase == "approach":
-            start = self._point(self.edge + 0.006, self.along)
-            if not self._approach(local, start, height=0.006):
-                return np.array([*start, 0.006])
-            self.phase, self.t0 = "weave", self.t
-        k = self.t - self.t0
-        across = self.edge + 0.006 * np.cos(2.0 * np.pi * k / 10.0)
-        height = 0.006 * max(0.0, 1.0 - k / 20.0)
-        return np.array([*self._point(across, self.along + self.drift * k), height])
+    def edges(self) -> tuple[float, float]:
+        return HOUSING.half_width, HOUSING.half_length - CLIP.half_spacing

@@ -9,7 +9,11 @@
 * ``past_the_edge``: goes down just beside the socket block, its tip below the block's face:
   from the wrist camera the tip disappears behind the block as it would into the hole (an
   agent trained without this negative found that the reward classifiers took it for inserted);
-* ``pull_away``: comes down towards the socket, then rises well above it and drifts there.
+* ``pull_away``: comes down towards the socket, then rises well above it and drifts there;
+* ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the block's geometry: the plug slid
+  on the face 6-13 mm off the hole, and weaving across the block's edges (an agent trained on
+  the less random socket without them found that the reward classifiers took the plug resting
+  on the face about 6 mm off on the camera's side, and over the block's edge, for inserted).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from insertion_envs.demos.negatives.base import NegativeDemonstrator, rotation
+from insertion_envs.demos.negatives.face import EdgeHover, SlideOnFace
 from insertion_envs.peg_env import HOLE
 
 
@@ -139,3 +144,28 @@ class PullAway(NegativeDemonstrator):
             self.phase = "away"
         wobble = 0.003 * np.array([np.sin(0.3 * self.t), np.cos(0.4 * self.t)])
         return np.array([*(self.offset + wobble), self.top])
+
+
+class PegSlideOnFace(SlideOnFace):
+    """``slide_on_face`` for the peg: 6-13 mm off the hole's centre (the plug, 10 mm across,
+    overhangs the 10.5 mm hole's rim at the near end), pressing 0.5 mm, sweeping round the
+    whole face (bearings within 180 degrees of +x), one sweep there and back in 40-60 steps.
+    Slower than the clip's: at the clip's pace the speed limit made the tip cut across the
+    circle, over the hole."""
+
+    radius_range = (0.006, 0.013)
+    sweep = np.pi
+    press = 0.0005
+    period_range = (40, 60)
+
+
+class PegEdgeHover(EdgeHover):
+    """``edge_hover`` for the peg: the plug's centre over the square block's edges, 30 mm
+    from the hole, ending 1 mm below the believed face so that it touches the face over the
+    block despite the belief's height error (1 mm std); beyond the edge that is still above
+    the ``beside_socket`` stop (3 mm below)."""
+
+    final_height = -0.001
+
+    def edges(self) -> tuple[float, float]:
+        return HOLE.half_width, HOLE.half_width
