@@ -9,9 +9,8 @@ false insertions it still rewards.
 
 ``face``: the plug held pressed on the socket's face beside the hole (or ``--height`` mm above
 it), at each given distance off the hole in 8 directions (``--directions``; 8: the x and y of
-the scripted demonstrator's socket frame and the diagonals; for the clip that is the socket
-frame, for the round peg it is turned by about 90 degrees from it, its (a, b) about the
-socket frame's (b, -a)), one episode each: the share of the held frames that the
+the socket's own frame, along the block's sides, +x towards the wrist camera, and the
+diagonals), one episode each: the share of the held frames that the
 ensemble rewards (none should be) and the largest of its per-frame lowest logit (the reward
 needs every logit above the threshold, 2.0 by default). ``--frames DIR`` saves each position's
 last held wrist-camera frame there (``face_<x>_<y>mm.png``, in the audit's frame) to look at.
@@ -42,6 +41,7 @@ class HoldOnFace(NegativeDemonstrator):
     every negative demonstrator keeps it from inserting)."""
 
     name = "hold_on_face"
+    square_to_socket = True
 
     def __init__(self, env, rng, offset: np.ndarray, height: float = 1e-3 * PRESS_HEIGHT):
         super().__init__(env, rng)

@@ -1,0 +1,157 @@
+"""Scripted negative demonstrators: they never insert, and each shows its failure mode."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import insertion_envs  # noqa: F401
+from insertion_envs.base_env import START_HEIGHT
+from insertion_envs.clip_env import CLIP, HOUSING
+from insertion_envs.demos.collect import run_episode
+from insertion_envs.demos.negatives import strategies_for
+from insertion_envs.peg_env import HOLE
+from insertion_envs.registration import ENV_IDS
+
+
+def _check_negatives(env_id: str, episodes: int) -> None:
+    env = gym.make(env_id, use_camera=False)
+    for name, cls in strategies_for(env_id).items():
+        demo = cls(env.unwrapped, np.random.default_rng(3))
+        for i in range(episodes):
+            run = run_episode(env, demo, None, seed=2000 + i)
+            assert not run["ever_inserted"], (name, i)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertRandom-v0"])
+def test_negative_demonstrators_never_insert(env_id):
+    _check_negatives(env_id, episodes=2)
+
+
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertFixed-v0"])
+def test_pull_away_shows_the_socket_from_above_the_start(env_id):
+    env = gym.make(env_id, use_camera=False)
+    demo = strategies_for(env_id)["pull_away"](env.unwrapped, np.random.default_rng(4))
+    env.reset(seed=2100)
+    demo.reset()
+    heights, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(demo())
+        opening, frame = env.unwrapped.socket_frame()
+        heights.append(float((frame.T @ (env.unwrapped.plug_tip()[0] - opening))[2]))
+    assert truncated and info["terminated_by"] is None  # no safety stop on the way
+    assert 0.005 < min(heights) < 0.035  # came down towards the socket first
+    assert heights[-1] > START_HEIGHT + 0.01  # then held above where episodes start
+    env.close()
+
+
+def test_clip_strategies():
+    strategies = strategies_for("ClipInsertFixed-v0")
+    assert {"one_prong", "misaligned_prongs", "miss_probe", "stop_short", "tilt_jam"} <= set(
+        strategies
+    )
+    env = gym.make("ClipInsertFixed-v0", use_camera=False)
+    demo = strategies["one_prong"](env.unwrapped, np.random.default_rng(3))
+    one = 0
+    for i in range(4):
+        obs, info = env.reset(seed=2000 + i)
+        demo.reset()
+        terminated = truncated = False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(demo(obs))
+            assert not info["inserted"]
+        assert truncated and info["terminated_by"] is None  # held there to the time limit
+        one += sum(info["prongs_seated"]) == 1
+    assert one >= 3  # measured: exactly one prong seated in 18 of 20 episodes
+    env.close()
+
+
+def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
+    """One episode of a negative demonstrator: the tip (socket frame) on the steps of
+    ``phase``; it never inserts and no safety stop ends it."""
+    obs, info = env.reset(seed=seed)
+    demo.reset()
+    path, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        assert not info["inserted"]
+        if demo.phase == phase:
+            opening, frame = env.unwrapped.socket_frame()
+            path.append(frame.T @ (env.unwrapped.plug_tip()[0] - opening))
+    assert info["terminated_by"] is None
+    return np.array(path)
+
+
+def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    demo = strategies_for("ClipInsertRandom-v0")["slide_on_face"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i in range(2):
+        path = _tip_path(env, demo, 3000 + i, "slide")
+        # on the face (pressed onto it, not in a hole) for most of the slide ...
+        assert np.mean(np.abs(path[:, 2]) < 0.0015) > 0.8
+        # ... and to and fro over the +x half of the face, round the holes
+        angles = np.arctan2(path[:, 1], path[:, 0])
+        assert angles.max() > 1.0 and angles.min() < -1.0
+        assert np.mean(np.abs(angles) < np.radians(120)) > 0.8
+    env.close()
+
+
+def test_edge_hover_weaves_across_each_edge_in_turn():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False)
+    demo = strategies_for("ClipInsertRandom-v0")["edge_hover"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    edges = {0: HOUSING.half_width, 1: HOUSING.half_length - CLIP.half_spacing}
+    for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
+        path = _tip_path(env, demo, 3100 + i, "weave")
+        across, heights = sign * path[:, axis] - edges[axis], path[:, 2]
+        # in over the housing and out beyond its edge, several times ...
+        assert across.min() < -0.003 and across.max() > 0.003
+        assert np.sum(np.diff(np.sign(across)) != 0) >= 3
+        # ... coming down from well above the face to it
+        assert heights.max() > 0.004 and heights.min() < 0.001
+    env.close()
+
+
+def test_peg_slide_on_face_circles_the_hole_on_the_face():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    demo = strategies_for("PegInsertRandom-v0")["slide_on_face"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i in range(2):
+        path = _tip_path(env, demo, 3200 + i, "slide")
+        # on the face (not in the hole) near the radius drawn, for most of the slide (the
+        # believed centre is up to 2 mm off, and the tip cuts the circle's chords) ...
+        radius = np.linalg.norm(path[:, :2], axis=1)
+        assert np.mean(np.abs(path[:, 2]) < 0.0015) > 0.8
+        assert np.mean(np.abs(radius - demo.radius) < 0.004) > 0.8 and radius.min() > 0.0035
+        # ... and round the hole, over more than a quarter of a turn
+        bearings = np.unwrap(np.arctan2(path[:, 1], path[:, 0]))
+        assert np.ptp(bearings) > np.pi / 2
+    env.close()
+
+
+def test_peg_edge_hover_weaves_across_the_blocks_edges():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    demo = strategies_for("PegInsertRandom-v0")["edge_hover"](
+        env.unwrapped, np.random.default_rng(5)
+    )
+    for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
+        path = _tip_path(env, demo, 3300 + i, "weave")
+        across, heights = sign * path[:, axis] - HOLE.half_width, path[:, 2]
+        # in over the block and out beyond its edge, several times ...
+        assert across.min() < -0.003 and across.max() > 0.003
+        assert np.sum(np.diff(np.sign(across)) != 0) >= 3
+        # ... coming down from well above the face to it
+        assert heights.max() > 0.004 and heights.min() < 0.001
+    env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_negative_demonstrators_never_insert_many(env_id):
+    _check_negatives(env_id, episodes=10)
