@@ -135,19 +135,23 @@ def test_peg_slide_on_face_circles_the_hole_on_the_face():
     env.close()
 
 
-def test_peg_edge_hover_weaves_across_the_blocks_edges():
+def test_peg_edge_hover_weaves_across_the_blocks_edges_the_cameras_side_every_other_time():
     env = gym.make("PegInsertRandom-v0", use_camera=False)
     demo = strategies_for("PegInsertRandom-v0")["edge_hover"](
         env.unwrapped, np.random.default_rng(5)
     )
-    for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
+    alongs = []
+    for i, (axis, sign) in enumerate([(0, 1.0), (1, 1.0), (0, 1.0), (1, -1.0)]):
         path = _tip_path(env, demo, 3300 + i, "weave")
         across, heights = sign * path[:, axis] - HOLE.half_width, path[:, 2]
+        alongs.append(np.abs(path[:, 1 - axis]).max())
         # in over the block and out beyond its edge, several times ...
-        assert across.min() < -0.003 and across.max() > 0.003
+        # (the believed centre is up to 2 mm off and the weave lags its 6 mm target)
+        assert across.min() < -0.002 and across.max() > 0.002
         assert np.sum(np.diff(np.sign(across)) != 0) >= 3
         # ... coming down from well above the face to it
         assert heights.max() > 0.004 and heights.min() < 0.001
+    assert max(alongs) > 0.015  # towards a corner, not only round the edge's middle
     env.close()
 
 

@@ -10,7 +10,7 @@ socket). Each task gives the geometry in a subclass:
   fro round it at that radius over an arc centred on the camera's side (+x of the socket);
 * ``edge_hover``: goes to an edge of the block and weaves in and out across it while coming
   down from 6 mm above the face to its height; the edge taken turns from episode to episode,
-  the camera's side (+x) first.
+  the camera's side (+x) first (for the peg, every other episode).
 
 Both work in the socket's own frame, its x along the block's side, also for the round peg,
 whose scripted demonstrators otherwise take any lateral frame: a person sees the block's edges.
@@ -60,11 +60,14 @@ class EdgeHover(NegativeDemonstrator):
     """At one edge of the block (the plug's centre over it), weaving across it 6 mm in and
     out every 2 s and drifting along it, while coming down from 6 mm above the face to
     ``final_height`` over 4 s (over the block it then touches the face). Each instance takes
-    the edges in turn, +x first, so that a few episodes see every side."""
+    the edges in ``sides`` in turn, +x first."""
 
     name = "edge_hover"
     square_to_socket = True
     sides = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))  # (axis, sign) of each edge, in turn
+    #: Where along the edge (m from its middle) the weave starts, drawn uniformly; it then
+    #: drifts 0.5 mm per step along it, either way.
+    along_range = (-0.008, 0.008)
     #: Target height (m) above the believed face at the end of the descent.
     final_height = 0.0
 
@@ -80,7 +83,7 @@ class EdgeHover(NegativeDemonstrator):
         self.axis, self.sign = self.sides[self.episodes % len(self.sides)]
         self.episodes += 1
         self.edge = self.edges()[self.axis]
-        self.along = self.rng.uniform(-0.008, 0.008)
+        self.along = self.rng.uniform(*self.along_range)
         self.drift = self.rng.choice([-1.0, 1.0]) * 0.0005
 
     def _point(self, across: float, along: float) -> np.ndarray:

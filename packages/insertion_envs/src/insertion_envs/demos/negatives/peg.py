@@ -161,10 +161,15 @@ class PegSlideOnFace(SlideOnFace):
 
 class PegEdgeHover(EdgeHover):
     """``edge_hover`` for the peg: the plug's centre over the square block's edges, 30 mm
-    from the hole, ending 1 mm below the believed face so that it touches the face over the
-    block despite the belief's height error (1 mm std); beyond the edge that is still above
-    the ``beside_socket`` stop (3 mm below)."""
+    from the hole, starting up to 15 mm from an edge's middle and drifting along it, ending
+    1 mm below the believed face so that it touches the face over the block despite the
+    belief's height error (1 mm std); beyond the edge that is still above the
+    ``beside_socket`` stop (3 mm below). Every other episode takes the +x edge, the wrist
+    camera's side, where the plug hides the hole from the camera: with it in one episode of
+    three, classifiers whose held-out split took that episode rewarded the plug there."""
 
+    sides = ((0, 1.0), (1, 1.0), (0, 1.0), (1, -1.0), (0, 1.0), (0, -1.0))
+    along_range = (-0.015, 0.015)
     final_height = -0.001
 
     def edges(self) -> tuple[float, float]:
