@@ -120,9 +120,10 @@ def _peg_against_paper(steps: int = 4000, **changes: dict[str, Any]) -> dict[str
 #: far that did not collapse (docs/RESULTS.md, ``peg_demo_floor``).
 SLOW_ACTOR_FLOOR = {"actor_lr": 1e-6, "pretrain_updates": 10_000, "demo_weight_floor": 0.2}
 
-#: Not in the paper: the LayerNorm critic that stops the collapse, with bfloat16 updates (faster
-#: on a CPU with AMX; docs/RESULTS.md compares its learning with float32's).
-LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "bfloat16"}
+#: Not in the paper: the LayerNorm critic that stops the collapse, with bfloat16 updates where
+#: the CPU has bfloat16 in hardware (faster with AMX; docs/RESULTS.md compares its learning with
+#: float32's; every bfloat16 run there had AMX), else float32 (emulated bfloat16 is 18x slower).
+LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "auto"}
 
 #: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
 #: the ground truth: no perception between the agent and the task.
@@ -200,7 +201,7 @@ EXPERIMENTS = {
         _peg_against_paper(
             steps=6000,
             critic_layer_norm={"critic_layer_norm": True},
-            critic_layer_norm_bfloat16={"critic_layer_norm": True, "precision": "bfloat16"},
+            critic_layer_norm_bfloat16={"critic_layer_norm": True, "precision": "auto"},
             slow_actor_critic_layer_norm={**SLOW_ACTOR_FLOOR, "critic_layer_norm": True},
         ),
         "The headline protocol (6000 steps) with a LayerNorm critic (not in the paper), alone, "

@@ -35,7 +35,7 @@ from pipeline import (  # noqa: E402
 from report import insertion_gif, learning_curve, write_report  # noqa: E402
 
 import edriad_agent  # noqa: E402
-from edriad_agent.runtime import native_bfloat16  # noqa: E402
+from edriad_agent.runtime import update_precision  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,9 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     args = parser.parse_args(argv)
     run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
-    precision = args.precision
-    if precision == "auto":
-        precision = "bfloat16" if native_bfloat16() else "float32"
+    precision = update_precision(args.precision)  # the report says which it ran in
     preset = edriad_agent.PRESETS[args.preset]()
     agent = dataclasses.replace(
         preset, total_env_steps=args.env_steps, noise_std=args.noise_std,

@@ -168,6 +168,20 @@ def test_plain_td_and_bc_only_variants_update():
         assert moved != changes.get("bc_only", False)
 
 
+def test_auto_precision_follows_the_cpu_and_emulated_bfloat16_warns(monkeypatch):
+    from edriad_agent import runtime
+
+    monkeypatch.setattr(runtime, "native_bfloat16", lambda: False)
+    assert make_learner(precision="auto").precision == "float32"
+    with pytest.warns(RuntimeWarning, match="without bfloat16 in hardware"):
+        assert make_learner(precision="bfloat16").precision == "bfloat16"
+    monkeypatch.setattr(runtime, "native_bfloat16", lambda: True)
+    assert make_learner(precision="auto").precision == "bfloat16"
+    with pytest.raises(ValueError, match="precision"):
+        fast().replace(precision="float16")
+
+
+@pytest.mark.filterwarnings("ignore:precision='bfloat16' on a CPU without")
 def test_bfloat16_update_is_close_to_float32():
     a = make_learner()
     b = make_learner(precision="bfloat16")

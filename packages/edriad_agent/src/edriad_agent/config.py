@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 AcRamp = Literal["quadratic", "linear", "constant", "paper_literal"]
 NoiseKind = Literal["gaussian", "ou", "none"]
-Precision = Literal["float32", "bfloat16"]
+Precision = Literal["float32", "bfloat16", "auto"]
 
 #: Fields that may differ between a checkpoint and the config that resumes it (run length,
 #: logging and output options). Every other field must match exactly.
@@ -161,7 +161,10 @@ class EDRIADConfig:
     precision: Precision = "float32"
     """``float32``, or ``bfloat16``: the learning updates' matrix products in bfloat16 (several
     times faster on CPUs with AMX; weights, optimiser and losses stay float32), by the hand-written
-    backward where it applies, else under CPU autocast."""
+    backward where it applies, else under CPU autocast. On a CPU without bfloat16 in hardware it
+    is emulated, 18x slower than float32 (measured on an AVX2-only CPU; a warning says so);
+    ``auto``: bfloat16 where the CPU has it in hardware (``runtime.native_bfloat16``), else
+    float32."""
     torch_threads: int = 0
     """Intra-op threads of torch; 0 = ``OMP_NUM_THREADS`` if set (Ray sets it per trial), else the
     number of CPU cores available to the process."""
@@ -179,6 +182,8 @@ class EDRIADConfig:
     """Show a tqdm progress bar over environment steps."""
 
     def __post_init__(self) -> None:
+        if self.precision not in ("float32", "bfloat16", "auto"):
+            raise ValueError(f"precision must be float32, bfloat16 or auto, got {self.precision!r}")
         if self.num_atoms < 2:
             raise ValueError(f"num_atoms must be >= 2, got {self.num_atoms}")
         if not self.v_max > self.v_min:

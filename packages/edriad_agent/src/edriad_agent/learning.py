@@ -35,7 +35,7 @@ from edriad_agent.config import EDRIADConfig
 from edriad_agent.fused import fused_update_gradients
 from edriad_agent.networks import Actor, Critic, CriticOutput
 from edriad_agent.replay import Batch
-from edriad_agent.runtime import tune_cpu_allocator
+from edriad_agent.runtime import tune_cpu_allocator, update_precision
 from edriad_agent.schedule import ac_weight, demo_weight
 
 #: Names of the values in the vector returned by :meth:`Learner.update` (metric names).
@@ -161,7 +161,8 @@ class Learner:
         self.obs_inv_scale = (1.0 / scale.float()).clone()
         self.num_updates = 0
         self.low_precision_targets = None
-        self._autocast = config.precision == "bfloat16"
+        self.precision = update_precision(config.precision)
+        self._autocast = self.precision == "bfloat16"
 
     # -- helpers -------------------------------------------------------------------------------
     def normalize(self, obs: Tensor) -> Tensor:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import warnings
 
 import torch
 
@@ -60,3 +61,21 @@ def native_bfloat16() -> bool:
         return any(bool(getattr(cpu, name)()) for name in checks if hasattr(cpu, name))
     except RuntimeError:  # pragma: no cover - a torch build without these probes
         return False
+
+
+def update_precision(precision: str) -> str:
+    """The precision the learning updates run in for the config's ``precision``: ``auto`` is
+    bfloat16 where the CPU has it in hardware, else float32. Warns when bfloat16 is asked for
+    on a CPU that would emulate it."""
+    native = native_bfloat16()
+    if precision == "auto":
+        return "bfloat16" if native else "float32"
+    if precision == "bfloat16" and not native:
+        warnings.warn(
+            "precision='bfloat16' on a CPU without bfloat16 in hardware (no AMX or AVX512-BF16): "
+            "its matrix products are emulated, about 18x slower than float32 on an AVX2 CPU; "
+            "use precision='float32' or 'auto'",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return precision
