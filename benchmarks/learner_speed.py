@@ -31,7 +31,7 @@ import torch
 import torch.nn.functional as F
 
 from edriad_agent import Learner, ReplayBuffer, paper
-from edriad_agent.runtime import set_torch_threads
+from edriad_agent.runtime import native_bfloat16, set_torch_threads
 
 OBS_DIM, ACT_DIM, ENV_STEPS = 32, 7, 1000
 RESULT = Path(__file__).resolve().parent / "results" / "learner_speed.json"
@@ -109,6 +109,17 @@ def make_replay(n: int = 20_000, seed: int = 0) -> ReplayBuffer:
         rng.uniform(size=n) * positive,
     )  # fmt: skip
     return rb
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), for figures that depend on its instruction set."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def params(obj) -> list[torch.Tensor]:
@@ -195,6 +206,8 @@ def main() -> None:
         "layer_norm_ms_per_update": round(statistics.median(ms["layer_norm"]), 3),
         "layer_norm_bf16_ms_per_update": round(statistics.median(ms["layer_norm_bf16"]), 3),
         "device": f"cpu ({platform.processor() or platform.machine()})",
+        "cpu_model": cpu_model(),
+        "native_bfloat16": native_bfloat16(),
         "torch_threads": threads,
         "torch_version": torch.__version__,
         "batch_size": config.batch_size,
