@@ -84,11 +84,14 @@ def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
     return np.array(path)
 
 
+def _strategy(env_id: str, name: str):
+    """An env without camera and one of its task's negative demonstrators on it."""
+    env = gym.make(env_id, use_camera=False)
+    return env, strategies_for(env_id)[name](env.unwrapped, np.random.default_rng(5))
+
+
 def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
-    env = gym.make("ClipInsertRandom-v0", use_camera=False)
-    demo = strategies_for("ClipInsertRandom-v0")["slide_on_face"](
-        env.unwrapped, np.random.default_rng(5)
-    )
+    env, demo = _strategy("ClipInsertRandom-v0", "slide_on_face")
     for i in range(2):
         path = _tip_path(env, demo, 3000 + i, "slide")
         # on the face (pressed onto it, not in a hole) for most of the slide ...
@@ -101,10 +104,7 @@ def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
 
 
 def test_edge_hover_weaves_across_each_edge_in_turn():
-    env = gym.make("ClipInsertRandom-v0", use_camera=False)
-    demo = strategies_for("ClipInsertRandom-v0")["edge_hover"](
-        env.unwrapped, np.random.default_rng(5)
-    )
+    env, demo = _strategy("ClipInsertRandom-v0", "edge_hover")
     edges = {0: HOUSING.half_width, 1: HOUSING.half_length - CLIP.half_spacing}
     for i, (axis, sign) in enumerate([(0, 1.0), (0, -1.0), (1, 1.0)]):
         path = _tip_path(env, demo, 3100 + i, "weave")
@@ -118,10 +118,7 @@ def test_edge_hover_weaves_across_each_edge_in_turn():
 
 
 def test_peg_slide_on_face_circles_the_hole_on_the_face():
-    env = gym.make("PegInsertRandom-v0", use_camera=False)
-    demo = strategies_for("PegInsertRandom-v0")["slide_on_face"](
-        env.unwrapped, np.random.default_rng(5)
-    )
+    env, demo = _strategy("PegInsertRandom-v0", "slide_on_face")
     for i in range(2):
         path = _tip_path(env, demo, 3200 + i, "slide")
         # on the face (not in the hole) near the radius drawn, for most of the slide (the
@@ -136,10 +133,7 @@ def test_peg_slide_on_face_circles_the_hole_on_the_face():
 
 
 def test_peg_edge_hover_weaves_across_the_blocks_edges_the_cameras_side_every_other_time():
-    env = gym.make("PegInsertRandom-v0", use_camera=False)
-    demo = strategies_for("PegInsertRandom-v0")["edge_hover"](
-        env.unwrapped, np.random.default_rng(5)
-    )
+    env, demo = _strategy("PegInsertRandom-v0", "edge_hover")
     alongs = []
     for i, (axis, sign) in enumerate([(0, 1.0), (1, 1.0), (0, 1.0), (1, -1.0)]):
         path = _tip_path(env, demo, 3300 + i, "weave")
