@@ -39,8 +39,7 @@ def test_pull_away_shows_the_socket_from_above_the_start(env_id):
     heights, terminated, truncated = [], False, False
     while not (terminated or truncated):
         _, _, terminated, truncated, info = env.step(demo())
-        opening, frame = env.unwrapped.socket_frame()
-        heights.append(float((frame.T @ (env.unwrapped.plug_tip()[0] - opening))[2]))
+        heights.append(float(env.unwrapped.tip_in_socket_frame()[2]))
     assert truncated and info["terminated_by"] is None  # no safety stop on the way
     assert 0.005 < min(heights) < 0.035  # came down towards the socket first
     assert heights[-1] > START_HEIGHT + 0.01  # then held above where episodes start
@@ -78,8 +77,7 @@ def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
         obs, _, terminated, truncated, info = env.step(demo(obs))
         assert not info["inserted"]
         if demo.phase == phase:
-            opening, frame = env.unwrapped.socket_frame()
-            path.append(frame.T @ (env.unwrapped.plug_tip()[0] - opening))
+            path.append(env.unwrapped.tip_in_socket_frame())
     assert info["terminated_by"] is None
     return np.array(path)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 AcRamp = Literal["quadratic", "linear", "constant", "paper_literal"]
 NoiseKind = Literal["gaussian", "ou", "none"]
@@ -182,8 +182,8 @@ class EDRIADConfig:
     """Show a tqdm progress bar over environment steps."""
 
     def __post_init__(self) -> None:
-        if self.precision not in ("float32", "bfloat16", "auto"):
-            raise ValueError(f"precision must be float32, bfloat16 or auto, got {self.precision!r}")
+        if self.precision not in get_args(Precision):
+            raise ValueError(f"precision must be one of {get_args(Precision)}: {self.precision!r}")
         if self.num_atoms < 2:
             raise ValueError(f"num_atoms must be >= 2, got {self.num_atoms}")
         if not self.v_max > self.v_min:
