@@ -1,15 +1,17 @@
 """The main job (`make demo`): scripted demos -> two reward classifiers -> EDRIAD on
 PegInsertRandom-v0 with the visual reward -> ground-truth evaluation -> a short report.
 
-The agent uses the paper's hyperparameters with a shortened schedule (fewer environment steps
-than the paper's 6000) so that the whole job fits in about half an hour on a 2-core CPU, this
+The agent uses the paper's hyperparameters with a shortened schedule so that the whole job fits
+in half an hour on a 2-core CPU: 2500 environment steps (the paper: 6000), and where its
+learning updates run in float32, 20 updates after each step (the paper: 40). It has this
 task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD) and, not in
 the paper, a LayerNorm critic (with the paper's critic the agent collapses after ~1000 steps:
-docs/RESULTS.md). Its learning updates run in bfloat16 where the CPU multiplies bfloat16 in
-hardware (``--precision auto``), else in float32.
+docs/RESULTS.md). Its updates run in bfloat16 where the CPU multiplies bfloat16 in hardware
+(``--precision auto``), else in float32, which takes 2.4x as long per update on a 2-core AVX2
+CPU as bfloat16 on one with AMX (docs/RESULTS.md, "The main job").
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
-        [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
+        [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
 
 An interrupted run continues when given the same --out.
 """
@@ -37,12 +39,31 @@ from report import insertion_gif, learning_curve, write_report  # noqa: E402
 import edriad_agent  # noqa: E402
 from edriad_agent.runtime import update_precision  # noqa: E402
 
+#: Updates per env step of the paper preset when they run in float32. On a 2-core AVX2 CPU the
+#: agent's 2500 steps took 17.2 min with 20 (docs/RESULTS.md, "The main job"), nearly all of it
+#: in the updates: the paper's 40 would about double that and take the job past half an hour.
+FLOAT32_UPDATES_PER_STEP = 20
+
+
+def default_updates_per_step(preset_name: str, precision: str) -> int:
+    """The main job's updates per env step: the preset's, halved to fit the half hour where the
+    paper's networks are updated in float32."""
+    preset = edriad_agent.PRESETS[preset_name]()
+    if preset_name == "paper" and precision == "float32":
+        return FLOAT32_UPDATES_PER_STEP
+    return preset.updates_per_step
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<time>)")
     parser.add_argument("--env", default="PegInsertRandom-v0")
     parser.add_argument("--env-steps", type=int, default=2500, help="agent env steps (paper: 6000)")
+    parser.add_argument(
+        "--updates-per-step", type=int, default=None,
+        help="learning updates after each env step (default: the paper preset's 40 in "
+        f"bfloat16, {FLOAT32_UPDATES_PER_STEP} in float32; another preset's own)",
+    )  # fmt: skip
     parser.add_argument("--positive", type=int, default=25)
     parser.add_argument("--negative", type=int, default=25)
     parser.add_argument("--reward-steps", type=int, default=1000)
@@ -69,9 +90,12 @@ def main(argv: list[str] | None = None) -> int:
     run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
     precision = update_precision(args.precision)  # the report says which it ran in
     preset = edriad_agent.PRESETS[args.preset]()
+    updates_per_step = args.updates_per_step
+    if updates_per_step is None:
+        updates_per_step = default_updates_per_step(args.preset, precision)
     agent = dataclasses.replace(
-        preset, total_env_steps=args.env_steps, noise_std=args.noise_std,
-        critic_layer_norm=args.critic_layer_norm, precision=precision,
+        preset, total_env_steps=args.env_steps, updates_per_step=updates_per_step,
+        noise_std=args.noise_std, critic_layer_norm=args.critic_layer_norm, precision=precision,
     )  # fmt: skip
     config = PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,
@@ -79,7 +103,10 @@ def main(argv: list[str] | None = None) -> int:
         agent=agent,
     )  # fmt: skip
     start = time.perf_counter()
-    log(f"run folder: {run}; agent: {args.env_steps} env steps, {precision} updates")
+    log(
+        f"run folder: {run}; agent: {args.env_steps} env steps, {updates_per_step} {precision} "
+        "updates after each"
+    )
     paths = RunPaths(run)
     evaluation = run_pipeline(paths, config)
     ensemble = reward_stage(paths, config)  # trained by the pipeline: loads it

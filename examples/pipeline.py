@@ -288,6 +288,8 @@ def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset)
         "env_id": config.env_id,
         "vision": config.vision,
         "env_steps": _trained_steps(paths),
+        "updates_per_step": config.agent.updates_per_step,
+        "precision": config.agent.precision,
         "eval_episodes": config.eval_episodes,
         "success_rate": final["success_rate"],
         "insertion_time_s": final["insertion_time_s"],

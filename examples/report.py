@@ -60,6 +60,17 @@ def insertion_gif(paths: RunPaths, config: PipelineConfig, ensemble, tries: int 
     return None
 
 
+def updates_clause(evaluation: dict) -> str:
+    """The report's clause on the learning updates ("N learning updates after each (in
+    <precision>)"), or nothing for an evaluation written before it recorded them."""
+    if "updates_per_step" not in evaluation:
+        return ""
+    return (
+        f", {evaluation['updates_per_step']} learning updates after each "
+        f"(in {evaluation['precision']})"
+    )
+
+
 def write_report(
     paths: RunPaths, evaluation: dict[str, Any], gif: Path | None, seconds: float
 ) -> Path:
@@ -84,8 +95,9 @@ def write_report(
         f"# EDRIAD run: {evaluation['env_id']}",
         "",
         f"Wall-clock time: {seconds / 60:.1f} min. Environment steps of training: "
-        f"{evaluation['env_steps']}. Demonstrations: {evaluation['demonstrations']['positive']} "
-        f"positive, {evaluation['demonstrations']['negative']} negative (scripted).",
+        f"{evaluation['env_steps']}{updates_clause(evaluation)}. Demonstrations: "
+        f"{evaluation['demonstrations']['positive']} positive, "
+        f"{evaluation['demonstrations']['negative']} negative (scripted).",
         "",
         f"Greedy evaluation on ground truth, {evaluation['eval_episodes']} episodes on seeds "
         "not used in training:",

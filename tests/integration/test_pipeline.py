@@ -34,7 +34,7 @@ def tiny_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("run")
     args = ["--out", str(run), "--env", "PegInsertFixed-v0", "--env-steps", "60",
             "--positive", "3", "--negative", "2", "--reward-steps", "20",
-            "--eval-episodes", "2", "--preset", "fast"]  # fmt: skip
+            "--eval-episodes", "2", "--preset", "fast", "--updates-per-step", "3"]  # fmt: skip
     assert peg_demo.main(args) == 0
     return run
 
@@ -46,6 +46,7 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert evaluation["demonstrations"] == {"positive": 3, "negative": 2}
     saved = edriad_agent.load_checkpoint(tiny_run / "agent" / "checkpoint.pt")
     assert saved["config"]["critic_layer_norm"] is True  # the main job's default
+    assert saved["config"]["updates_per_step"] == evaluation["updates_per_step"] == 3
     native = native_bfloat16()
     assert saved["config"]["precision"] == ("bfloat16" if native else "float32")
     assert 0.0 <= evaluation["success_rate"] <= 1.0
@@ -54,6 +55,7 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert evaluation["demonstrator_time_s"] == pytest.approx(steps * 0.2)
     report = (tiny_run / "report.md").read_text()
     assert f"| final policy | {evaluation['success_rate']:.2f} |" in report
+    assert f"3 learning updates after each (in {evaluation['precision']})" in report
     last = edriad_agent.metrics.read_csv(tiny_run / "agent" / "metrics.csv")[-1]
     assert f"the paper's metric): {last['charts/success_rate']:.2f}." in report
     assert (tiny_run / "learning_curve.png").stat().st_size > 1000
@@ -73,6 +75,14 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert sum(e["ended_by"] == "visual_reward" for e in ends) == rewarded
     reasons = {"visual_reward", "time_limit", "workspace", "orientation", "beside_socket"}
     assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
+
+
+def test_main_job_halves_the_papers_updates_per_step_in_float32():
+    paper = edriad_agent.paper().updates_per_step
+    assert peg_demo.default_updates_per_step("paper", "bfloat16") == paper == 40
+    assert peg_demo.default_updates_per_step("paper", "float32") == paper // 2
+    fast = edriad_agent.PRESETS["fast"]().updates_per_step
+    assert peg_demo.default_updates_per_step("fast", "float32") == fast
 
 
 def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
