@@ -8,7 +8,9 @@ gradients, losses and final parameters must agree within float tolerance (see th
 ``main``). Timing interleaves
 blocks of the two and reports medians (the machine may be shared), beside blocks of the
 bfloat16 mode and of the LayerNorm critic (float32 and bfloat16; not in the paper, the critic
-of the headline runs).
+of the headline runs). Beside them, the floor this CPU sets: the update's own matrix products
+(recorded from one update, 29 at the paper's config), replayed alone on contiguous float32
+operands (``products_alone_ms``).
 Writes benchmarks/results/learner_speed.json.
 
     .venv/bin/python benchmarks/learner_speed.py [--blocks 15] [--per-block 10]
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from edriad_agent import Learner, ReplayBuffer, paper
 from edriad_agent.runtime import native_bfloat16, set_torch_threads
@@ -134,6 +137,46 @@ def time_block(learner, batches) -> float:
     return (time.perf_counter() - t0) / len(batches) * 1e3
 
 
+class _RecordProducts(TorchDispatchMode):
+    """Records the shapes of every matrix product run under it (mm and addmm, ATen level)."""
+
+    def __init__(self):
+        super().__init__()
+        self.shapes: list[tuple[int, int, int]] = []  # (rows, inner, columns)
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        packet = getattr(func, "overloadpacket", None)
+        if packet in (torch.ops.aten.mm, torch.ops.aten.addmm):
+            a, b = (args[0], args[1]) if packet is torch.ops.aten.mm else (args[1], args[2])
+            self.shapes.append((a.shape[0], a.shape[1], b.shape[1]))
+        return func(*args, **(kwargs or {}))
+
+
+def matmul_floor(learner, batch, repeats: int = 20) -> dict:
+    """The update's own matrix products, replayed alone back to back on fresh float32 operands:
+    what this CPU needs for the arithmetic of one update, before anything else it does."""
+    recorder = _RecordProducts()
+    with recorder:
+        learner.update(batch, ENV_STEPS)
+    operands = [(torch.randn(m, k), torch.randn(k, n)) for m, k, n in recorder.shapes]
+    gflop = sum(2 * m * k * n for m, k, n in recorder.shapes) / 1e9
+    for a, b in operands:  # warm-up
+        a.mm(b)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for a, b in operands:
+            a.mm(b)
+        times.append(time.perf_counter() - t0)
+    ms = statistics.median(times) * 1e3
+    return {
+        "products_per_update": len(recorder.shapes),
+        "gflop_per_update": round(gflop, 3),
+        "products_alone_ms": round(ms, 3),
+        "products_alone_gflop_per_s": round(gflop / ms * 1e3, 1),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--blocks", type=int, default=15)
@@ -192,6 +235,7 @@ def main() -> None:
         for name, lrn in learners.items():
             ms[name].append(time_block(lrn, batches))
     fast_ms, ref_ms, bf16_ms = ms["fast"], ms["ref"], ms["bf16"]
+    floor = matmul_floor(learner, batches[0])
     result = {
         "ms_per_update": round(statistics.median(fast_ms), 3),
         "reference_ms_per_update": round(statistics.median(ref_ms), 3),
@@ -205,6 +249,7 @@ def main() -> None:
         "bf16_ms_per_update_min": round(min(bf16_ms), 3),
         "layer_norm_ms_per_update": round(statistics.median(ms["layer_norm"]), 3),
         "layer_norm_bf16_ms_per_update": round(statistics.median(ms["layer_norm_bf16"]), 3),
+        **floor,
         "device": f"cpu ({platform.processor() or platform.machine()})",
         "cpu_model": cpu_model(),
         "native_bfloat16": native_bfloat16(),
