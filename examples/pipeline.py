@@ -27,6 +27,7 @@ from training_audit import LastImage, RewardAudit
 
 import edriad_agent
 import insertion_envs  # noqa: F401  (registers the envs)
+from edriad_agent.runtime import update_precision
 from insertion_envs.demos import collect_demos, load_demos
 from insertion_envs.demos.recording import episode_labels
 
@@ -289,7 +290,7 @@ def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset)
         "vision": config.vision,
         "env_steps": _trained_steps(paths),
         "updates_per_step": config.agent.updates_per_step,
-        "precision": config.agent.precision,
+        "precision": update_precision(config.agent.precision),  # "auto" resolved, as it ran
         "eval_episodes": config.eval_episodes,
         "success_rate": final["success_rate"],
         "insertion_time_s": final["insertion_time_s"],
