@@ -17,6 +17,14 @@ last held wrist-camera frame there (``face_<x>_<y>mm.png``, in the audit's frame
 
     python examples/reward_audit.py face \\
         <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
+
+``roll`` (the clip): the clip rolled by each given angle about the housing's x axis, either
+way, and jabbed in as ``rolled_jab`` does, without its guard, then held; over the frames with
+the clip down (``--depth`` mm or more in), how many were inserted (both prongs seated: a little
+roll seats them all the same) and how many of the inserted and of the others the ensemble
+rewards. The false ones should not be rewarded, the real ones should.
+
+    python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
 """
 
 from __future__ import annotations
@@ -28,7 +36,10 @@ import gymnasium as gym
 import numpy as np
 
 import insertion_envs  # noqa: F401  (registers the envs)
+from insertion_envs.clip_env import HOUSING
 from insertion_envs.demos.negatives import NegativeDemonstrator
+from insertion_envs.demos.negatives.base import rotation
+from insertion_envs.demos.negatives.clip import RolledJab
 from reward_vision import RewardEnsemble
 
 #: Default height (mm) of the held plug's tip above the face: 1 mm below it, pressing on it.
@@ -103,6 +114,53 @@ def face(
     return rows
 
 
+class UnguardedRolledJab(RolledJab):
+    """``rolled_jab`` at a given roll (rad) and without the guard: it may insert."""
+
+    def __init__(self, env, rng, roll: float):
+        super().__init__(env, rng)
+        self.given_roll = float(roll)
+
+    def _setup(self) -> None:
+        self.roll = self.given_roll
+        self.orientation = rotation(self.basis[:, 0], self.roll) @ self.orientation
+
+    def guard_margin(self) -> float:
+        return HOUSING.depth
+
+
+def roll(
+    ensemble: RewardEnsemble, env_id: str, rolls: list[float], seed: int, depth_mm: float
+) -> list[dict]:
+    """One jab per roll and side: the frames with the clip ``depth_mm`` or more in, inserted
+    or not, and rewarded or not."""
+    env = gym.make(env_id, terminate_on_success=False)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i, angle in enumerate(a * side for a in rolls for side in (1.0, -1.0) if a or side > 0):
+        obs, _ = env.reset(seed=seed + i)
+        demo = UnguardedRolledJab(env.unwrapped, rng, angle)
+        demo.reset()
+        real, false, done = [], [], False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(demo(obs))
+            done = terminated or truncated
+            if info["insertion_depth"] >= 1e-3 * depth_mm:
+                rewarded = bool(ensemble.reward(obs["image"][None])[0])
+                (real if info["inserted"] else false).append(rewarded)
+        rows.append({
+            "roll": angle,
+            "end_depth_mm": 1e3 * float(info["insertion_depth"]),
+            "prongs_seated": int(sum(info["prongs_seated"])),
+            "real": len(real),
+            "real_rewarded": int(sum(real)),
+            "false": len(false),
+            "false_rewarded": int(sum(false)),
+        })  # fmt: skip
+    env.close()
+    return rows
+
+
 def rescore(ensemble: RewardEnsemble, folder: Path) -> dict[str, int]:
     """How many of the saved real and false insertions ``ensemble`` rewards."""
     from PIL import Image
@@ -138,6 +196,12 @@ def main(argv: list[str] | None = None) -> None:
         help="mm above the face (default -1: pressed onto it)",
     )  # fmt: skip
     f.add_argument("--frames", type=Path, help="save each position's last held frame here")
+    o = commands.add_parser("roll", help="jab the clip in rolled about the housing's x axis")
+    o.add_argument("models", type=Path, help="reward model folder")
+    o.add_argument("--env", default="ClipInsertRandom-v0")
+    o.add_argument("--rolls", type=float, nargs="+", default=[0.0, 0.05, 0.08, 0.1, 0.12, 0.15])
+    o.add_argument("--seed", type=int, default=4500)
+    o.add_argument("--depth", type=float, default=6.0, help="mm in: the clip counts as down")
     args = parser.parse_args(argv)
     ensemble = RewardEnsemble.load(args.models)
     if args.command == "rescore":
@@ -146,6 +210,16 @@ def main(argv: list[str] | None = None) -> None:
             print(
                 f"{folder}: still rewarded: {n['real_rewarded']} of {n['real']} real "
                 f"insertions, {n['false_rewarded']} of {n['false']} false ones"
+            )
+        return
+    if args.command == "roll":
+        header = f"{'roll':>6} {'end mm':>6} {'seated':>6} {'inserted: rewarded':>18}"
+        print(f"{header} {'not: rewarded':>14}")
+        for r in roll(ensemble, args.env, args.rolls, args.seed, args.depth):
+            print(
+                f"{r['roll']:+6.2f} {r['end_depth_mm']:6.1f} {r['prongs_seated']:6d} "
+                f"{r['real_rewarded']:>9d} of {r['real']:<6d} "
+                f"{r['false_rewarded']:>5d} of {r['false']:<6d}"
             )
         return
     print(f"{'offset (mm)':>14} {'held':>5} {'inserted':>8} {'rewarded':>8} {'max low logit':>13}")

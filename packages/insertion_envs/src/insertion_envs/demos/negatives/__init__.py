@@ -26,6 +26,7 @@ from insertion_envs.demos.negatives.clip import (
     ClipTiltAndJam,
     MisalignedProngs,
     OneProng,
+    RolledJab,
 )
 from insertion_envs.demos.negatives.peg import (
     Hover,
@@ -49,9 +50,9 @@ __all__ = [
 
 
 #: Failure strategies per task (env id prefix), by name. Collection takes them in turn, in this
-#: order: of 25 clip negatives the first 7 strategies get 3 episodes, the last 2 get 2; of 25 peg
+#: order: of 25 clip negatives the first 5 strategies get 3 episodes, the last 5 get 2; of 25 peg
 #: negatives the first gets 4, the others 3. The ones that guard the wrist camera's blind spots
-#: (``slide_on_face``, ``edge_hover``) come early.
+#: (``slide_on_face``, ``edge_hover``, the clip's ``rolled_jab``) come early.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
         cls.name: cls
@@ -73,6 +74,7 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
             ClipStopShort,
             ClipSlideOnFace,
             ClipEdgeHover,
+            RolledJab,
             ClipTiltAndJam,
             OneProng,
             MisalignedProngs,

@@ -4,6 +4,10 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
 * ``one_prong``: rolls the clip 0.13-0.16 rad about the housing's x axis (one prong lower than
   the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
   the lower prong snaps in, the higher one stays on its lip;
+* ``rolled_jab``: the clip rolled 0.12-0.17 rad about the housing's x axis and jabbed in fast
+  to the holes' floor: both prongs go 8-9 mm down, but the higher one's barb slips past its
+  lip without catching under it (an agent trained without it was paid by the classifiers for
+  this state more often than for insertions);
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
 * ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the housing's geometry: the clip
@@ -19,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from insertion_envs.clip_env import CLIP, HOUSING
+from insertion_envs.clip_env import CATCH_MARGIN, CLIP, HOUSING
+from insertion_envs.clip_parts import PRONG_SIDES
 from insertion_envs.demos.negatives.base import NegativeDemonstrator, rotation
 from insertion_envs.demos.negatives.face import EdgeHover, SlideOnFace
 from insertion_envs.demos.negatives.peg import MissAndProbe, StopShort, TiltAndJam
@@ -76,6 +81,59 @@ class OneProng(NegativeDemonstrator):
                 return np.array([0.0, 0.0, 0.008])
             self.phase = "push"
         return np.array([0.0, 0.0, max(local[2] - self.lead, -self.depth)])
+
+
+class RolledJab(NegativeDemonstrator):
+    """The clip rolled 0.12-0.17 rad about the housing's x axis, either way, lined up as
+    carefully as for ``one_prong``, then jabbed in (80 mm/s, a 20 mm lead) until it stops on
+    the holes' floor, and held there. Pushed slowly, the higher prong's barb stops on its lip
+    (``one_prong``); jabbed, it slips past the lip's edge, bent inwards, and ends under the lip
+    but short of catching: the clip 8-9 mm down with one prong seated or none. From the wrist
+    camera this differs from an insertion only by the roll. Rolled less, the jab often seats
+    both prongs all the same (measured on ``ClipInsertRandom-v0``: 9 of 30 episodes rolled
+    0.09-0.16 rad, all under 0.105; none of 40 at 0.12-0.17).
+
+    The depth guard of the other strategies would stop this short of the lips, so here it acts
+    only while both barbs stand out over their lips far enough to catch (within 0.05 mm of
+    the seated margin); a barb further in cannot be seated, and the recorder drops any episode
+    that is inserted all the same.
+    """
+
+    name = "rolled_jab"
+    careful = OneProng.careful
+    #: How close (m) to the seated margin a barb may come before the depth guard acts.
+    guard_slack = 0.00005
+
+    def __init__(self, env, rng=None, noise=None, speed: float = 0.08, lead: float = 0.02):
+        super().__init__(env, rng, noise if noise is not None else self.careful, speed)
+        self.lead = lead
+
+    def _setup(self) -> None:
+        self.roll = self.rng.choice([-1.0, 1.0]) * self.rng.uniform(0.12, 0.17)
+        self.orientation = rotation(self.basis[:, 0], self.roll) @ self.orientation
+
+    def barbs_outward(self) -> list[float]:
+        """How far (m) each barb's catch corner stands out from its hole's centre, housing
+        frame; it is seated at ``outer_edge + CATCH_MARGIN`` or more (and deep enough)."""
+        opening, frame = self.env.socket_frame()
+        outward = []
+        for name, side in PRONG_SIDES.items():
+            y = (frame.T @ (self.env.data.site(f"prong_{name}_catch").xpos - opening))[1]
+            outward.append(side * y - HOUSING.half_spacing)
+        return outward
+
+    def guard_margin(self) -> float:
+        could_catch = HOUSING.outer_edge + CATCH_MARGIN - self.guard_slack
+        if min(self.barbs_outward()) >= could_catch:
+            return super().guard_margin()
+        return HOUSING.depth  # one barb inside its lip's edge: the clip may go to the floor
+
+    def target(self, local: np.ndarray) -> np.ndarray:
+        if self.phase == "approach":
+            if not self._approach(local, np.zeros(2), height=0.008):
+                return np.array([0.0, 0.0, 0.008])
+            self.phase = "push"
+        return np.array([0.0, 0.0, local[2] - self.lead])
 
 
 class MisalignedProngs(NegativeDemonstrator):
