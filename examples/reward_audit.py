@@ -19,10 +19,10 @@ last held wrist-camera frame there (``face_<x>_<y>mm.png``, in the audit's frame
         <experiment>/shared/ClipInsertRandom-v0-vision/reward_models --offsets 5 8 11
 
 ``roll`` (the clip): the clip rolled by each given angle about the housing's x axis, either
-way, and jabbed in as ``rolled_jab`` does, without its guard, then held; over the frames with
-the clip down (``--depth`` mm or more in), how many were inserted (both prongs seated: a little
-roll seats them all the same) and how many of the inserted and of the others the ensemble
-rewards. The false ones should not be rewarded, the real ones should.
+way, and jabbed in as ``rolled_jab_right`` and ``_left`` do, without their guard, then held;
+over the frames with the clip down (``--depth`` mm or more in), how many were inserted (both
+prongs seated: a little roll seats them all the same) and how many of the inserted and of the
+others the ensemble rewards. The false ones should not be rewarded, the real ones should.
 
     python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
 """
@@ -115,7 +115,8 @@ def face(
 
 
 class UnguardedRolledJab(RolledJab):
-    """``rolled_jab`` at a given roll (rad) and without the guard: it may insert."""
+    """``rolled_jab_right`` at a given roll (rad, either sign) and without the guard: it may
+    insert."""
 
     def __init__(self, env, rng, roll: float):
         super().__init__(env, rng)

@@ -48,7 +48,7 @@ def test_pull_away_shows_the_socket_from_above_the_start(env_id):
 
 def test_clip_strategies():
     strategies = strategies_for("ClipInsertFixed-v0")
-    assert {"one_prong", "rolled_jab", "misaligned_prongs", "miss_probe", "tilt_jam"} <= set(
+    assert {"one_prong", "rolled_jab_left", "misaligned_prongs", "miss_probe", "tilt_jam"} <= set(
         strategies
     )
     env = gym.make("ClipInsertFixed-v0", use_camera=False)
@@ -153,9 +153,13 @@ def test_negative_demonstrators_never_insert_many(env_id):
     _check_negatives(env_id, episodes=10)
 
 
-def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs():
-    env, demo = _strategy("ClipInsertRandom-v0", "rolled_jab")
-    for i in range(3):
+@pytest.mark.parametrize(
+    "name, lower", [("rolled_jab_right", "right"), ("rolled_jab_left", "left")]
+)
+def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
+    env, demo = _strategy("ClipInsertRandom-v0", name)
+    higher = {"right": "left", "left": "right"}[lower]
+    for i in range(2):
         obs, info = env.reset(seed=3200 + i)
         demo.reset()
         terminated = truncated = False
@@ -165,4 +169,5 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs():
         assert truncated and info["terminated_by"] is None  # held there to the time limit
         # as deep as an insertion goes (the tip ~9 mm in), with a prong short of its catch
         assert info["insertion_depth"] > 0.007 and sum(info["prongs_seated"]) <= 1
+        assert info[f"prong_{lower}_depth"] > info[f"prong_{higher}_depth"] + 0.002
     env.close()

@@ -159,6 +159,14 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     assert sum(d.positive for d in demos) == 3
 
 
+def test_recorded_demos_give_the_classifiers_their_strategies(tiny_run):
+    from reward_vision import load_data
+
+    data = load_data(str(tiny_run / "demos"))
+    by_episode = {int(e): str(data.strategy[data.episodes == e][0]) for e in data.episode_ids}
+    assert sorted(by_episode.values()) == sorted(["insert"] * 3 + ["miss_probe", "slide_on_face"])
+
+
 def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
     """With ``reward_offset_weight`` the classifiers get the offset head and the first one trains
     its term on the demos' labels (the same demos; the paper's classifiers have neither)."""

@@ -1,5 +1,7 @@
 """Loaders (Minari dataset, image folder) and the episode-level split."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -64,8 +66,35 @@ def test_split_holds_out_whole_episodes_of_both_kinds(tiny_data):
     assert split_episodes(tiny_data, 0.25, seed=0)[1].tolist() == val.tolist()
 
 
+def test_split_keeps_each_strategy_in_training(tiny_data):
+    assert tiny_data.strategy is None  # the synthetic dataset records none
+    negatives = [e for e in range(8) if not tiny_data.inserted[tiny_data.episodes == e].any()]
+    names = {e: "insert" for e in range(8)} | {e: "b" for e in negatives[1:]}
+    names[negatives[0]] = "solo"  # a failure mode shown once
+    strategy = np.array([names[e] for e in tiny_data.episodes])
+    named = dataclasses.replace(tiny_data, strategy=strategy)
+    solo_held_out = 0
+    for seed in range(12):
+        plain_train, plain_val = split_episodes(tiny_data, 0.25, seed)
+        train, val = split_episodes(named, 0.25, seed)
+        assert negatives[0] in train and len(val) == len(plain_val)
+        assert {e in negatives for e in val} == {True, False}  # both kinds still held out
+        if negatives[0] in plain_val:  # swapped with another negative, one of the b's
+            solo_held_out += 1
+            assert set(val) - set(plain_val) <= set(negatives[1:])
+        else:  # nothing to repair: the split is the plain one
+            assert train.tolist() == plain_train.tolist()
+    assert solo_held_out > 0  # the case happened
+    assert named.select_episodes([negatives[0]]).strategy.tolist() == ["solo"] * int(
+        (tiny_data.episodes == negatives[0]).sum()
+    )
+
+
 def test_bad_arrays():
     with pytest.raises(DataError, match="uint8"):
         LabelledImages(np.zeros((2, 8, 8, 3), np.float32), np.zeros(2, bool), np.zeros(2, int))
     with pytest.raises(DataError, match="same length"):
         LabelledImages(np.zeros((2, 8, 8, 3), np.uint8), np.zeros(3, bool), np.zeros(2, int))
+    with pytest.raises(DataError, match="strategy"):
+        image = np.zeros((2, 8, 8, 3), np.uint8)
+        LabelledImages(image, np.zeros(2, bool), np.zeros(2, int), strategy=np.array(["a"]))

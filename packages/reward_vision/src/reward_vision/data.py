@@ -4,14 +4,17 @@ Two sources, one in-memory form (``LabelledImages``):
 
 - A Minari dataset (id in ``MINARI_DATASETS_PATH`` or a path to the dataset folder): each episode's
   ``observations["image"]`` (T+1, H, W, 3) uint8 and ``infos["inserted"]`` (T+1,) bool, the label of
-  each observation's image; ``infos["socket_pose"]["pan"]`` is read when present. Needs the
+  each observation's image; ``infos["socket_pose"]["pan"]`` is read when present, and so is the
+  episode metadata's ``strategy`` (the demonstrator's failure mode or way of teaching). Needs the
   ``[minari]`` extra.
 - A folder for a real robot: ``images/*.png`` (RGB, any name) plus ``labels.csv`` with header
   ``file,episode,inserted`` (``file`` relative to ``images/``, ``episode`` an integer id that groups
   the images of one sequence, ``inserted`` 0/1 or true/false) and optionally a ``pan`` column.
 
 Validation holds out whole episodes (consecutive images are near duplicates, so a per-image split
-would leak), stratified so that both episodes with and without insertion are held out.
+would leak), stratified so that both episodes with and without insertion are held out; where the
+episodes have strategies, none is held out whole (a classifier never shown a failure mode in
+training cannot learn to refuse it).
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ class LabelledImages:
     offset: np.ndarray | None = None
     """(N, 2) float32 offset of the plug from the hole's axis (m), NaN where it is not known;
     the target of the (optional) offset loss. The caller fills it (the task knows how)."""
+    strategy: np.ndarray | None = None
+    """(N,) str: the strategy of each image's episode (a Minari episode's ``strategy``
+    metadata), where the source records it; the split keeps each one in training."""
 
     def __post_init__(self) -> None:
         n = len(self.images)
@@ -58,6 +64,8 @@ class LabelledImages:
             raise DataError("pan must have one entry per image")
         if self.offset is not None and (self.offset.ndim != 2 or len(self.offset) != n):
             raise DataError(f"offset must be (N, k) with N = {n} images, got {self.offset.shape}")
+        if self.strategy is not None and len(self.strategy) != n:
+            raise DataError("strategy must have one entry per image")
 
     def __len__(self) -> int:
         return len(self.images)
@@ -75,6 +83,7 @@ class LabelledImages:
             None if self.pan is None else self.pan[mask],
             self.source,
             None if self.offset is None else self.offset[mask],
+            None if self.strategy is None else self.strategy[mask],
         )
 
 
@@ -103,8 +112,9 @@ def load_minari(data: str) -> LabelledImages:
     except (FileNotFoundError, ValueError, KeyError) as e:
         root = os.environ.get("MINARI_DATASETS_PATH", "~/.minari/datasets")
         raise DataError(f"no Minari dataset {data!r} (path, or id under {root}): {e}") from e
-    images, inserted, episodes, pans = [], [], [], []
+    images, inserted, episodes, pans, strategies = [], [], [], [], []
     have_pan = True
+    metadata = {int(m["id"]): m for m in ds.storage.get_episode_metadata(ds.episode_indices)}
     for ep in ds.iterate_episodes():
         obs = ep.observations
         if not isinstance(obs, dict) or "image" not in obs:
@@ -124,14 +134,17 @@ def load_minari(data: str) -> LabelledImages:
         images.append(img.astype(np.uint8, copy=False))
         inserted.append(lab)
         episodes.append(np.full(len(img), ep.id, np.int64))
+        strategies.append(metadata.get(int(ep.id), {}).get("strategy"))
     if not images:
         raise DataError(f"Minari dataset {data!r} has no episodes")
+    have_strategy = all(isinstance(k, str) for k in strategies)
     return LabelledImages(
         np.concatenate(images),
         np.concatenate(inserted),
         np.concatenate(episodes),
         np.concatenate(pans) if have_pan else None,
         source=f"minari:{data}",
+        strategy=np.repeat(strategies, [len(i) for i in images]) if have_strategy else None,
     )
 
 
@@ -194,7 +207,9 @@ def split_episodes(
     data: LabelledImages, val_fraction: float = 0.2, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Episode ids (train, validation): whole episodes held out, stratified by whether the
-    episode contains an inserted image; at least one episode of each present kind is held out."""
+    episode contains an inserted image; at least one episode of each present kind is held out.
+    Where the data has strategies, a strategy held out whole swaps one of its episodes with a
+    training episode of the same kind from a strategy that keeps others in training."""
     if not 0.0 < val_fraction < 1.0:
         raise DataError("val_fraction must be in (0, 1)")
     rng = np.random.default_rng(seed)
@@ -210,4 +225,28 @@ def split_episodes(
         train += group[n_val:].tolist()
     if not train or not val:
         raise DataError(f"need at least 2 episodes to hold some out, got {len(ids)}")
+    if data.strategy is not None:
+        strategy = {int(e): str(data.strategy[np.argmax(data.episodes == e)]) for e in ids}
+        kind = {int(e): bool(p) for e, p in zip(ids, has_pos, strict=True)}
+        train, val = _keep_each_strategy_in_training(train, val, strategy, kind, rng)
     return np.sort(np.array(train, np.int64)), np.sort(np.array(val, np.int64))
+
+
+def _keep_each_strategy_in_training(
+    train: list[int], val: list[int], strategy: dict, kind: dict, rng: np.random.Generator
+) -> tuple[list[int], list[int]]:
+    """Swap an episode of each strategy held out whole with a training episode of the same kind
+    whose strategy keeps another in training (none such: that strategy stays held out)."""
+    train, val = list(train), list(val)
+    for name in sorted({strategy[e] for e in val}):
+        if any(strategy[e] == name for e in train):
+            continue
+        held = sorted(e for e in val if strategy[e] == name)
+        episode = held[int(rng.integers(len(held)))]
+        counts = {s: sum(strategy[e] == s for e in train) for s in set(strategy.values())}
+        spare = sorted(e for e in train if kind[e] == kind[episode] and counts[strategy[e]] >= 2)
+        if not spare:
+            continue
+        swap = spare[int(rng.integers(len(spare)))]
+        train[train.index(swap)], val[val.index(episode)] = episode, swap
+    return train, val

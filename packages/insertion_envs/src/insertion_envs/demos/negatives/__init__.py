@@ -27,6 +27,7 @@ from insertion_envs.demos.negatives.clip import (
     MisalignedProngs,
     OneProng,
     RolledJab,
+    RolledJabLeft,
 )
 from insertion_envs.demos.negatives.peg import (
     Hover,
@@ -50,9 +51,9 @@ __all__ = [
 
 
 #: Failure strategies per task (env id prefix), by name. Collection takes them in turn, in this
-#: order: of 25 clip negatives the first 5 strategies get 3 episodes, the last 5 get 2; of 25 peg
-#: negatives the first gets 4, the others 3. The ones that guard the wrist camera's blind spots
-#: (``slide_on_face``, ``edge_hover``, the clip's ``rolled_jab``) come early.
+#: order: of 25 clip negatives the first 3 strategies get 3 episodes, the other 8 get 2; of 25
+#: peg negatives the first gets 4, the others 3. The ones that guard the wrist camera's blind
+#: spots (``slide_on_face``, ``edge_hover``, the clip's ``rolled_jab_*``) come early.
 NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
     "PegInsert": {
         cls.name: cls
@@ -75,6 +76,7 @@ NEGATIVE_STRATEGIES: dict[str, dict[str, type[NegativeDemonstrator]]] = {
             ClipSlideOnFace,
             ClipEdgeHover,
             RolledJab,
+            RolledJabLeft,
             ClipTiltAndJam,
             OneProng,
             MisalignedProngs,

@@ -4,10 +4,11 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
 * ``one_prong``: rolls the clip 0.13-0.16 rad about the housing's x axis (one prong lower than
   the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
   the lower prong snaps in, the higher one stays on its lip;
-* ``rolled_jab``: the clip rolled 0.12-0.17 rad about the housing's x axis and jabbed in fast
-  to the holes' floor: both prongs go 8-9 mm down, but the higher one's barb slips past its
-  lip without catching under it (an agent trained without it was paid by the classifiers for
-  this state more often than for insertions);
+* ``rolled_jab_right`` and ``rolled_jab_left``: the clip rolled 0.12-0.17 rad about the
+  housing's x axis, the right or the left prong lower, and jabbed in fast to the holes' floor:
+  both prongs go 6-10 mm down, but a barb slips past its lip without catching under it (an
+  agent trained without them was paid by the classifiers for this state more often than for
+  insertions); one strategy per way, as the two look different from the wrist camera;
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
 * ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the housing's geometry: the clip
@@ -84,14 +85,19 @@ class OneProng(NegativeDemonstrator):
 
 
 class RolledJab(NegativeDemonstrator):
-    """The clip rolled 0.12-0.17 rad about the housing's x axis, either way, lined up as
-    carefully as for ``one_prong``, then jabbed in (80 mm/s, a 20 mm lead) until it stops on
-    the holes' floor, and held there. Pushed slowly, the higher prong's barb stops on its lip
-    (``one_prong``); jabbed, it slips past the lip's edge, bent inwards, and ends under the lip
-    but short of catching: the clip 8-9 mm down with one prong seated or none. From the wrist
+    """The clip rolled 0.12-0.17 rad about the housing's x axis, the right prong lower (the
+    left with :class:`RolledJabLeft`), lined up as carefully as for ``one_prong``, then jabbed
+    in (80 mm/s, a 20 mm lead) until it stops on the holes' floor, and held there. Pushed
+    slowly, the higher prong's barb stops on its lip (``one_prong``); jabbed, the clip goes
+    down as far as an insertion, the lower prong to the floor, but a barb slips past its lip's
+    edge bent inwards and ends short of catching: one prong seated or none. From the wrist
     camera this differs from an insertion only by the roll. Rolled less, the jab often seats
-    both prongs all the same (measured on ``ClipInsertRandom-v0``: 9 of 30 episodes rolled
-    0.09-0.16 rad, all under 0.105; none of 40 at 0.12-0.17).
+    both prongs all the same (measured on ``ClipInsertRandom-v0``: 9 of 30 jabs rolled
+    0.09-0.16 rad either way, all under 0.105; none of 40 at 0.12-0.17).
+
+    The two ways look different from the wrist camera (classifiers shown only one way were
+    fooled by the other), hence two strategies, each of which a split of the demonstrations
+    keeps in training.
 
     The depth guard of the other strategies would stop this short of the lips, so here it acts
     only while both barbs stand out over their lips far enough to catch (within 0.05 mm of
@@ -99,7 +105,9 @@ class RolledJab(NegativeDemonstrator):
     that is inserted all the same.
     """
 
-    name = "rolled_jab"
+    name = "rolled_jab_right"
+    #: Sign of the roll about the housing's x axis: +1 puts the right prong lower.
+    roll_sign = 1.0
     careful = OneProng.careful
     #: How close (m) to the seated margin a barb may come before the depth guard acts.
     guard_slack = 0.00005
@@ -109,7 +117,7 @@ class RolledJab(NegativeDemonstrator):
         self.lead = lead
 
     def _setup(self) -> None:
-        self.roll = self.rng.choice([-1.0, 1.0]) * self.rng.uniform(0.12, 0.17)
+        self.roll = self.roll_sign * self.rng.uniform(0.12, 0.17)
         self.orientation = rotation(self.basis[:, 0], self.roll) @ self.orientation
 
     def barbs_outward(self) -> list[float]:
@@ -134,6 +142,13 @@ class RolledJab(NegativeDemonstrator):
                 return np.array([0.0, 0.0, 0.008])
             self.phase = "push"
         return np.array([0.0, 0.0, local[2] - self.lead])
+
+
+class RolledJabLeft(RolledJab):
+    """``rolled_jab`` rolled the other way: the left prong lower."""
+
+    name = "rolled_jab_left"
+    roll_sign = -1.0
 
 
 class MisalignedProngs(NegativeDemonstrator):
