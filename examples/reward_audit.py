@@ -23,6 +23,7 @@ way, and jabbed in as ``rolled_jab_right`` and ``_left`` do, without their guard
 over the frames with the clip down (``--depth`` mm or more in), how many were inserted (both
 prongs seated: a little roll seats them all the same) and how many of the inserted and of the
 others the ensemble rewards. The false ones should not be rewarded, the real ones should.
+``--frames DIR`` saves each jab's last wrist-camera frame there (``roll_<angle>.png``).
 
     python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
 """
@@ -131,11 +132,18 @@ class UnguardedRolledJab(RolledJab):
 
 
 def roll(
-    ensemble: RewardEnsemble, env_id: str, rolls: list[float], seed: int, depth_mm: float
+    ensemble: RewardEnsemble,
+    env_id: str,
+    rolls: list[float],
+    seed: int,
+    depth_mm: float,
+    frames_dir: Path | None = None,
 ) -> list[dict]:
     """One jab per roll and side: the frames with the clip ``depth_mm`` or more in, inserted
-    or not, and rewarded or not."""
+    or not, and rewarded or not (and, with ``frames_dir``, each jab's last frame saved there)."""
     env = gym.make(env_id, terminate_on_success=False)
+    if frames_dir is not None:
+        frames_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     rows = []
     for i, angle in enumerate(a * side for a in rolls for side in (1.0, -1.0) if a or side > 0):
@@ -149,6 +157,10 @@ def roll(
             if info["insertion_depth"] >= 1e-3 * depth_mm:
                 rewarded = bool(ensemble.reward(obs["image"][None])[0])
                 (real if info["inserted"] else false).append(rewarded)
+        if frames_dir is not None:
+            from PIL import Image
+
+            Image.fromarray(obs["image"]).save(frames_dir / f"roll_{angle:+.2f}.png")
         rows.append({
             "roll": angle,
             "end_depth_mm": 1e3 * float(info["insertion_depth"]),
@@ -203,6 +215,7 @@ def main(argv: list[str] | None = None) -> None:
     o.add_argument("--rolls", type=float, nargs="+", default=[0.0, 0.05, 0.08, 0.1, 0.12, 0.15])
     o.add_argument("--seed", type=int, default=4500)
     o.add_argument("--depth", type=float, default=6.0, help="mm in: the clip counts as down")
+    o.add_argument("--frames", type=Path, help="save each jab's last frame here")
     args = parser.parse_args(argv)
     ensemble = RewardEnsemble.load(args.models)
     if args.command == "rescore":
@@ -216,7 +229,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.command == "roll":
         header = f"{'roll':>6} {'end mm':>6} {'seated':>6} {'inserted: rewarded':>18}"
         print(f"{header} {'not: rewarded':>14}")
-        for r in roll(ensemble, args.env, args.rolls, args.seed, args.depth):
+        for r in roll(ensemble, args.env, args.rolls, args.seed, args.depth, args.frames):
             print(
                 f"{r['roll']:+6.2f} {r['end_depth_mm']:6.1f} {r['prongs_seated']:6d} "
                 f"{r['real_rewarded']:>9d} of {r['real']:<6d} "

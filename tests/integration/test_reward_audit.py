@@ -69,6 +69,19 @@ def test_roll_tells_rolled_insertions_from_rolled_clips_short_of_the_catch(capsy
         assert r["end_depth_mm"] > 7.0 and r["prongs_seated"] <= 1 and r["real"] == 0
         assert r["false"] >= 10 and r["false_rewarded"] == r["false"]  # the ensemble pays all
     models = constant_ensemble(-1.0, 4.0).save(tmp_path / "models")
-    reward_audit.main(["roll", str(models), "--env", "ClipInsertFixed-v0", "--rolls", "0.15"])
+    frames = tmp_path / "frames"
+    reward_audit.main(
+        [
+            "roll",
+            str(models),
+            "--env",
+            "ClipInsertFixed-v0",
+            "--rolls",
+            "0.15",
+            "--frames",
+            str(frames),
+        ]
+    )
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 3 and lines[1].split()[:1] == ["+0.15"] and " 0 of " in lines[1]
+    assert sorted(f.name for f in frames.glob("*.png")) == ["roll_+0.15.png", "roll_-0.15.png"]
