@@ -46,6 +46,19 @@ def test_pull_away_shows_the_socket_from_above_the_start(env_id):
     env.close()
 
 
+def _held_to_the_time_limit(env, demo, seed: int) -> dict:
+    """One episode of a negative demonstrator that never inserts and holds on to the time
+    limit, no safety stop ending it; the last step's info."""
+    obs, info = env.reset(seed=seed)
+    demo.reset()
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        assert not info["inserted"]
+    assert truncated and info["terminated_by"] is None
+    return info
+
+
 def test_clip_strategies():
     strategies = strategies_for("ClipInsertFixed-v0")
     assert {"one_prong", "rolled_jab_left", "misaligned_prongs", "miss_probe", "tilt_jam"} <= set(
@@ -55,13 +68,7 @@ def test_clip_strategies():
     demo = strategies["one_prong"](env.unwrapped, np.random.default_rng(3))
     one = 0
     for i in range(4):
-        obs, info = env.reset(seed=2000 + i)
-        demo.reset()
-        terminated = truncated = False
-        while not (terminated or truncated):
-            obs, _, terminated, truncated, info = env.step(demo(obs))
-            assert not info["inserted"]
-        assert truncated and info["terminated_by"] is None  # held there to the time limit
+        info = _held_to_the_time_limit(env, demo, seed=2000 + i)
         one += sum(info["prongs_seated"]) == 1
     assert one >= 3  # measured: exactly one prong seated in 18 of 20 episodes
     env.close()
@@ -160,13 +167,7 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
     env, demo = _strategy("ClipInsertRandom-v0", name)
     higher = {"right": "left", "left": "right"}[lower]
     for i in range(2):
-        obs, info = env.reset(seed=3200 + i)
-        demo.reset()
-        terminated = truncated = False
-        while not (terminated or truncated):
-            obs, _, terminated, truncated, info = env.step(demo(obs))
-            assert not info["inserted"]
-        assert truncated and info["terminated_by"] is None  # held there to the time limit
+        info = _held_to_the_time_limit(env, demo, seed=3200 + i)
         # as deep as an insertion goes (the tip ~9 mm in), with a prong short of its catch
         assert info["insertion_depth"] > 0.007 and sum(info["prongs_seated"]) <= 1
         assert info[f"prong_{lower}_depth"] > info[f"prong_{higher}_depth"] + 0.002
