@@ -145,7 +145,7 @@ class RolledJab(NegativeDemonstrator):
 
 
 class RolledJabLeft(RolledJab):
-    """``rolled_jab`` rolled the other way: the left prong lower."""
+    """``rolled_jab_right`` rolled the other way: the left prong lower."""
 
     name = "rolled_jab_left"
     roll_sign = -1.0
