@@ -39,7 +39,6 @@ import numpy as np
 import insertion_envs  # noqa: F401  (registers the envs)
 from insertion_envs.clip_env import HOUSING
 from insertion_envs.demos.negatives import NegativeDemonstrator
-from insertion_envs.demos.negatives.base import rotation
 from insertion_envs.demos.negatives.clip import RolledJab
 from reward_vision import RewardEnsemble
 
@@ -123,9 +122,8 @@ class UnguardedRolledJab(RolledJab):
         super().__init__(env, rng)
         self.given_roll = float(roll)
 
-    def _setup(self) -> None:
-        self.roll = self.given_roll
-        self.orientation = rotation(self.basis[:, 0], self.roll) @ self.orientation
+    def draw_roll(self) -> float:
+        return self.given_roll
 
     def guard_margin(self) -> float:
         return HOUSING.depth

@@ -107,13 +107,18 @@ class ClipInsertEnv(InsertionEnv):
     def _add_socket(cls, body: mujoco.MjsBody) -> None:
         add_clip_housing(body, HOUSING)
 
+    def barb_catch(self, name: str) -> tuple[float, float, float]:
+        """Where one prong's barb catch corner is in its own hole (m): across the hole (the
+        housing's x), outwards from the hole's centre towards its lip, and height above the
+        opening (negative inside)."""
+        opening, frame = self.socket_frame()
+        x, y, z = frame.T @ (self.data.site_xpos[self._catch_sites[name]] - opening)
+        return float(x), float(PRONG_SIDES[name] * y - HOUSING.half_spacing), float(z)
+
     def prong_seated(self, name: str) -> bool:
         """Ground truth for one prong: its barb's catch corner under the lip of its own hole,
         below the lip's underside and reaching out over the lip's edge, not past the floor."""
-        opening, frame = self.socket_frame()
-        x, y, z = frame.T @ (self.data.site_xpos[self._catch_sites[name]] - opening)
-        side = PRONG_SIDES[name]
-        outward = side * y - HOUSING.half_spacing
+        x, outward, z = self.barb_catch(name)
         return bool(
             -z >= HOUSING.lip_thickness + CATCH_MARGIN
             and -z <= HOUSING.depth

@@ -116,23 +116,18 @@ class RolledJab(NegativeDemonstrator):
         super().__init__(env, rng, noise if noise is not None else self.careful, speed)
         self.lead = lead
 
+    def draw_roll(self) -> float:
+        """This episode's roll (rad) about the housing's x axis."""
+        return self.roll_sign * self.rng.uniform(0.12, 0.17)
+
     def _setup(self) -> None:
-        self.roll = self.roll_sign * self.rng.uniform(0.12, 0.17)
+        self.roll = self.draw_roll()
         self.orientation = rotation(self.basis[:, 0], self.roll) @ self.orientation
 
-    def barbs_outward(self) -> list[float]:
-        """How far (m) each barb's catch corner stands out from its hole's centre, housing
-        frame; it is seated at ``outer_edge + CATCH_MARGIN`` or more (and deep enough)."""
-        opening, frame = self.env.socket_frame()
-        outward = []
-        for name, side in PRONG_SIDES.items():
-            y = (frame.T @ (self.env.data.site(f"prong_{name}_catch").xpos - opening))[1]
-            outward.append(side * y - HOUSING.half_spacing)
-        return outward
-
     def guard_margin(self) -> float:
+        # a barb is seated at outer_edge + CATCH_MARGIN or more out (and deep enough)
         could_catch = HOUSING.outer_edge + CATCH_MARGIN - self.guard_slack
-        if min(self.barbs_outward()) >= could_catch:
+        if min(self.env.barb_catch(name)[1] for name in PRONG_SIDES) >= could_catch:
             return super().guard_margin()
         return HOUSING.depth  # one barb inside its lip's edge: the clip may go to the floor
 
