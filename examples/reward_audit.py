@@ -32,8 +32,8 @@ reward (``--after`` steps, the policy still acting; training and evaluation end 
 there). Each rewarded episode is ``real`` (both prongs seated at the reward), ``early``
 (seated within the steps after: the reward came a little soon) or ``false`` (not seated);
 one never rewarded but seated is ``missed``. Printed for the reward: the prongs seated, the
-depth, the clip's roll about the housing's x axis (from the prong tips' depths; + puts the
-right prong lower) and the tip's place across the hole.
+depth, the clip's roll about the housing's x axis (``ClipInsertEnv.roll``; + puts the right
+prong lower) and the tip's place across the hole.
 ``--noise`` adds the training's Gaussian exploration (std, a fraction of the action range).
 
     python examples/reward_audit.py policy <trial>/agent <reward_models> --episodes 20
@@ -207,7 +207,6 @@ def policy_episodes(
         env_terminates_on_failure=True,
     )
     policy = edriad_agent.load_policy(checkpoint, env)
-    spacing = 2.0 * HOUSING.half_spacing
     rng = np.random.default_rng(seed)
     rows = []
     for i in range(episodes):
@@ -222,13 +221,12 @@ def policy_episodes(
             done = terminated or truncated
             if row["rewarded_at"] is None and reward > 0:
                 x, y, _ = 1e3 * env.unwrapped.tip_in_socket_frame()
-                lower = info["prong_right_depth"] - info["prong_left_depth"]
                 row.update(
                     rewarded_at=step,
                     seated_at=None,  # counted from the reward on
                     prongs_seated=tuple(int(p) for p in info["prongs_seated"]),
                     depth_mm=1e3 * float(info["insertion_depth"]),
-                    roll=float(np.arcsin(np.clip(lower / spacing, -1.0, 1.0))),
+                    roll=env.unwrapped.roll(),
                     x_mm=float(x),
                     y_mm=float(y),
                 )

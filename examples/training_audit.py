@@ -25,10 +25,14 @@ class RewardAudit(gym.Wrapper):
     ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug was truly in
     and how deep (mm), and where the plug tip ended (``x_mm``, ``y_mm``: off the hole's axis,
     socket frame; +x is the wrist camera's side), so the safety stops and the misses of a run can
-    be told apart. With ``camera=None`` (the state-only agent, rewarded by the ground truth)
-    only that file is written."""
+    be told apart; for the clip also its prongs seated (``prongs``: left then right, ``10`` for
+    the left alone) and its roll about the housing's x axis (``roll``, rad; both empty for the
+    peg). With ``camera=None`` (the state-only agent, rewarded by the ground truth) only that
+    file is written."""
 
-    FIELDS = ("episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm")
+    FIELDS = (
+        "episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm", "prongs", "roll"
+    )  # fmt: skip
 
     def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
         super().__init__(env)
@@ -45,7 +49,8 @@ class RewardAudit(gym.Wrapper):
         if self.ends_file.exists():
             with open(self.ends_file, newline="") as f:
                 rows = list(csv.reader(f))
-            # a file begun before the tip's place was recorded: those rows leave it empty
+            # a file begun before the tip's place (or the clip's prongs) was recorded: those
+            # rows leave it empty
             width = len(self.FIELDS)
             kept = [list(self.FIELDS)] + [
                 r + [""] * (width - len(r)) for r in rows[1:] if int(r[0]) < episodes
@@ -79,11 +84,17 @@ class RewardAudit(gym.Wrapper):
                 ended_by = str(info.get("terminated_by"))
             else:
                 ended_by = "time_limit"
-            self._log_end(ended_by, bool(info["is_success"]), float(info["insertion_depth"]))
+            self._log_end(ended_by, info)
         return obs, reward, terminated, truncated, info
 
-    def _log_end(self, ended_by: str, inserted: bool, depth: float) -> None:
-        x, y, _ = 1000.0 * self.env.unwrapped.tip_in_socket_frame()
+    def _log_end(self, ended_by: str, info: dict) -> None:
+        env = self.env.unwrapped
+        x, y, _ = 1000.0 * env.tip_in_socket_frame()
+        inserted, depth = bool(info["is_success"]), float(info["insertion_depth"])
+        prongs = (
+            "".join(str(int(p)) for p in info["prongs_seated"]) if "prongs_seated" in info else ""
+        )
+        roll = f"{env.roll():.3f}" if hasattr(env, "roll") else ""
         new = not self.ends_file.exists()
         with open(self.ends_file, "a", newline="") as f:
             writer = csv.writer(f)
@@ -91,7 +102,7 @@ class RewardAudit(gym.Wrapper):
                 writer.writerow(self.FIELDS)
             writer.writerow([
                 self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}",
-                f"{x:.1f}", f"{y:.1f}",
+                f"{x:.1f}", f"{y:.1f}", prongs, roll,
             ])  # fmt: skip
 
 

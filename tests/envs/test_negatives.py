@@ -171,4 +171,6 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
         # as deep as an insertion goes (the tip ~9 mm in), with a prong short of its catch
         assert info["insertion_depth"] > 0.007 and sum(info["prongs_seated"]) <= 1
         assert info[f"prong_{lower}_depth"] > info[f"prong_{higher}_depth"] + 0.002
+        # the env's roll measures the drawn one (0.12-0.17 rad, the lower prong's way)
+        assert env.unwrapped.roll() == pytest.approx(demo.roll, abs=0.03)
     env.close()

@@ -129,7 +129,25 @@ def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
     assert [float(end["x_mm"]), float(end["y_mm"]), float(end["depth_mm"])] == pytest.approx(
         [tip[0], tip[1], -tip[2]], abs=0.051
     )
+    assert end["prongs"] == end["roll"] == ""  # the clip's alone
     assert not (tmp_path / "agent" / "rewarded_frames").exists()  # no camera, no frames
+    env.close()
+
+
+def test_clip_episode_ends_record_its_prongs_and_roll(tmp_path):
+    env = make_env(PipelineConfig(env_id="ClipInsertFixed-v0", vision=False),
+                   audit_dir=tmp_path / "agent" / "rewarded_frames")  # fmt: skip
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
+        done = terminated or truncated
+    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
+        (end,) = list(csv.DictReader(f))
+    # held 5 cm above the housing: neither prong in, the clip upright to the joints' noise
+    assert end["prongs"] == "00" and end["inserted"] == "0"
+    assert float(end["roll"]) == pytest.approx(env.unwrapped.roll(), abs=5e-4)
+    assert abs(float(end["roll"])) < 0.05
     env.close()
 
 

@@ -127,6 +127,17 @@ class ClipInsertEnv(InsertionEnv):
             and outward <= HOUSING.pocket
         )
 
+    def roll(self) -> float:
+        """The clip's roll about the housing's x axis (rad; + puts the right prong lower), from
+        the depths of the two prong tips (a prong's flexion hardly moves its tip's depth)."""
+        opening, frame = self.socket_frame()
+        right, left = (
+            (frame.T @ (self.data.site_xpos[self._prong_tips[n]] - opening))[2]
+            for n in ("right", "left")
+        )
+        lower = (left - right) / (2.0 * HOUSING.half_spacing)
+        return float(np.arcsin(np.clip(lower, -1.0, 1.0)))
+
     def prong_flex(self, name: str) -> float:
         """Flexion of one prong (rad, positive = bent inwards, towards the other prong)."""
         # The prong on the housing's +y side sits on the flange's -y: inwards is +y there, a
