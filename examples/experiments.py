@@ -216,9 +216,17 @@ EXPERIMENTS = {
                 "env_id": "ClipInsertRandom-v0",
                 "agent_overrides": {"critic_layer_norm": True},
             },
+            critic_layer_norm_offset={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "agent_overrides": {"critic_layer_norm": True},
+            },
         ),
-        "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), and with a "
-        "LayerNorm critic (not in the paper; on the peg it stops the collapse).",
+        "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
+        "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
+        "classifiers that keep the clip's offset from the holes in their features (not in the "
+        "paper; the LayerNorm agent's clip came down 0.5-1 mm off along the prong line, where "
+        "one barb does not catch).",
     ),
     "visual_features": Experiment(
         insertion_trial,

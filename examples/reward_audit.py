@@ -28,12 +28,15 @@ others the ensemble rewards. The false ones should not be rewarded, the real one
     python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
 
 ``policy`` (the clip): a trained agent's own episodes, the episode run on past its first visual
-reward (``--after`` steps, the policy still acting; training and evaluation end the episode
-there). Each rewarded episode is ``real`` (both prongs seated at the reward), ``early``
-(seated within the steps after: the reward came a little soon) or ``false`` (not seated);
-one never rewarded but seated is ``missed``. Printed for the reward: the prongs seated, the
-depth, the clip's roll about the housing's x axis (``ClipInsertEnv.roll``; + puts the right
-prong lower) and the tip's place across the hole.
+reward (``--after`` steps, by default to the time limit, the policy still acting; training and
+evaluation end the episode there). Each rewarded episode is ``real`` (both prongs seated at
+the reward), ``early`` (seated in the steps after: the reward came too soon) or ``false`` (not
+seated); one never rewarded but seated is ``missed``. Printed for the reward: the prongs
+seated, the depth, the clip's roll about the housing's x axis (``ClipInsertEnv.roll``; + puts
+the right prong lower) and the tip's place across the hole. Then, for k = 1-5: how many
+episodes would have succeeded (been seated at their end) had the episode ended on the reward
+only once the ensemble had said "in" for k steps in a row (k = 1: the training's and
+evaluation's rule).
 ``--noise`` adds the training's Gaussian exploration (std, a fraction of the action range).
 
     python examples/reward_audit.py policy <trial>/agent <reward_models> --episodes 20
@@ -212,6 +215,7 @@ def policy_episodes(
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
         row: dict = {"episode": i, "rewarded_at": None, "seated_at": None}
+        rewarded, seated = [], []  # per step
         step, done = 0, False
         while not done and (row["rewarded_at"] is None or step < row["rewarded_at"] + after):
             action = policy.agent_action(obs) + rng.normal(0.0, noise, policy.actor.act_dim)
@@ -219,6 +223,8 @@ def policy_episodes(
             obs, reward, terminated, truncated, info = env.step(env_action)
             step += 1
             done = terminated or truncated
+            rewarded.append(bool(reward > 0))
+            seated.append(bool(info["inserted"]))
             if row["rewarded_at"] is None and reward > 0:
                 x, y, _ = 1e3 * env.unwrapped.tip_in_socket_frame()
                 row.update(
@@ -232,12 +238,32 @@ def policy_episodes(
                 )
             if row["seated_at"] is None and info["inserted"]:
                 row["seated_at"] = step
-        row["steps"] = step
+        row["steps"], row["rewarded"], row["seated"] = step, rewarded, seated
         row["ended_by"] = info.get("terminated_by") if terminated else "time_limit"
         row["kind"] = reward_kind(row["rewarded_at"], row["seated_at"])
         rows.append(row)
     env.close()
     return rows
+
+
+def held_reward_success(row: dict, hold: int) -> bool | None:
+    """Had the reward been paid only once the ensemble had said "in" for ``hold`` steps in a
+    row (and the episode ended there): was the clip seated at that step? None if no such run
+    of steps came within the audited steps."""
+    run = 0
+    for rewarded, seated in zip(row["rewarded"], row["seated"], strict=True):
+        run = run + 1 if rewarded else 0
+        if run == hold:
+            return seated
+    return None
+
+
+def settled_success(row: dict, settle: int) -> bool | None:
+    """Had the episode ended ``settle`` steps after its first visual reward (the policy still
+    acting): was the clip seated then? None if never rewarded or stopped before."""
+    if row["rewarded_at"] is None or row["rewarded_at"] + settle > len(row["seated"]):
+        return None
+    return row["seated"][row["rewarded_at"] + settle - 1]
 
 
 def reward_kind(rewarded_at: int | None, seated_at: int | None) -> str | None:
@@ -287,6 +313,16 @@ def print_policy_rows(rows: list[dict]) -> None:
     kinds = [r["kind"] for r in rows]
     counts = ", ".join(f"{kinds.count(k)} {k}" for k in ("real", "early", "false", "missed"))
     print(f"{len(rows)} episodes: {counts}")
+    print("had the episode ended on the reward held for k steps in a row: success (seated then)")
+    for hold in range(1, 6):
+        ends = [held_reward_success(r, hold) for r in rows]
+        print(f"  k={hold}: {ends.count(True)} of {len(rows)} ({ends.count(False)} not seated, "
+              f"{ends.count(None)} never held so long)")  # fmt: skip
+    print("had the episode ended k steps after its first reward: success (seated then)")
+    for settle in range(0, 7):
+        ends = [settled_success(r, settle) for r in rows]
+        print(f"  k={settle}: {ends.count(True)} of {len(rows)} ({ends.count(False)} not seated, "
+              f"{ends.count(None)} not rewarded or stopped before)")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -319,7 +355,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--env", default="ClipInsertRandom-v0")
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--seed", type=int, default=20_000)
-    p.add_argument("--after", type=int, default=10, help="steps run on after the first reward")
+    p.add_argument("--after", type=int, default=40, help="steps run on after the first reward")
     p.add_argument("--noise", type=float, default=0.0, help="exploration std (action range)")
     args = parser.parse_args(argv)
     ensemble = RewardEnsemble.load(args.models)

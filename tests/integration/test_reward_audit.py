@@ -88,6 +88,22 @@ def test_roll_tells_rolled_insertions_from_rolled_clips_short_of_the_catch(capsy
     assert sorted(f.name for f in frames.glob("*.png")) == ["roll_+0.15.png", "roll_-0.15.png"]
 
 
+def test_the_episode_end_rules_the_audit_compares():
+    # rewarded on steps 2, 3 and 5-7; seated on 3 and 6-8
+    row = {
+        "rewarded_at": 2,
+        "rewarded": [0, 1, 1, 0, 1, 1, 1, 0],
+        "seated": [0, 0, 1, 0, 0, 1, 1, 1],
+    }
+    assert [reward_audit.held_reward_success(row, k) for k in (1, 2, 3, 4)] == [
+        False, True, True, None
+    ]  # fmt: skip
+    assert [reward_audit.settled_success(row, k) for k in (0, 1, 2, 4, 6, 7)] == [
+        False, True, False, True, True, None
+    ]  # fmt: skip
+    assert reward_audit.settled_success({**row, "rewarded_at": None}, 0) is None
+
+
 def test_reward_kinds():
     assert reward_audit.reward_kind(5, 5) == "real"
     assert reward_audit.reward_kind(5, 7) == "early"
@@ -133,4 +149,5 @@ def test_policy_audit_runs_the_episode_past_the_first_reward(clip_checkpoint, ca
     lines = capsys.readouterr().out.splitlines()
     # never rewarded, never seated: it runs to its end
     assert lines[1].split()[:3] == ["0", "-", "-"]
-    assert lines[-1] == "1 episodes: 0 real, 0 early, 0 false, 0 missed"
+    assert "1 episodes: 0 real, 0 early, 0 false, 0 missed" in lines
+    assert "  k=2: 0 of 1 (0 not seated, 1 never held so long)" in lines
