@@ -27,16 +27,17 @@ others the ensemble rewards. The false ones should not be rewarded, the real one
 
     python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
 
-``policy`` (the clip): a trained agent's own episodes, the episode run on past its first visual
+``policy``: a trained agent's own episodes, the episode run on past its first visual
 reward (``--after`` steps, by default to the time limit, the policy still acting; training and
 evaluation end the episode there). Each rewarded episode is ``real`` (both prongs seated at
 the reward), ``early`` (seated in the steps after: the reward came too soon) or ``false`` (not
-seated); one never rewarded but seated is ``missed``. Printed for the reward: the prongs
-seated, the depth, the clip's roll about the housing's x axis (``ClipInsertEnv.roll``; + puts
-the right prong lower) and the tip's place across the hole. Then, for k = 1-5: how many
-episodes would have succeeded (been seated at their end) had the episode ended on the reward
-only once the ensemble had said "in" for k steps in a row (k = 1: the training's and
-evaluation's rule).
+seated); one never rewarded but seated is ``missed`` ("seated": the env's ``inserted``, for
+the peg its plug in to the success depth). Printed for the reward: the depth, the tip's place
+across the hole and, for the clip, the prongs seated and its roll about the housing's x axis
+(``ClipInsertEnv.roll``; + puts the right prong lower). Then how many episodes would have
+succeeded (been seated at their end) under two other episode-end rules: the reward paid only
+once the ensemble has said "in" for k steps in a row (k = 1-5; 1 is the training's and the
+evaluation's rule), and the episode ended k steps after its first reward (k = 0-6).
 ``--noise`` adds the training's Gaussian exploration (std, a fraction of the action range).
 
     python examples/reward_audit.py policy <trial>/agent <reward_models> --episodes 20
@@ -227,12 +228,13 @@ def policy_episodes(
             seated.append(bool(info["inserted"]))
             if row["rewarded_at"] is None and reward > 0:
                 x, y, _ = 1e3 * env.unwrapped.tip_in_socket_frame()
+                clip = hasattr(env.unwrapped, "roll")
                 row.update(
                     rewarded_at=step,
                     seated_at=None,  # counted from the reward on
-                    prongs_seated=tuple(int(p) for p in info["prongs_seated"]),
+                    prongs_seated=tuple(int(p) for p in info.get("prongs_seated", ())),
                     depth_mm=1e3 * float(info["insertion_depth"]),
-                    roll=env.unwrapped.roll(),
+                    roll=env.unwrapped.roll() if clip else float("nan"),
                     x_mm=float(x),
                     y_mm=float(y),
                 )
@@ -304,7 +306,7 @@ def print_policy_rows(rows: list[dict]) -> None:
             print(f"{r['episode']:3d} {'-':>6} {seated:>6} {kind:>6} {'':>6} {'':>5} {'':>6} "
                   f"{'':>5} {'':>5}  {r['ended_by']}")  # fmt: skip
             continue
-        prongs = "{}{}".format(*r["prongs_seated"])
+        prongs = "".join(str(p) for p in r["prongs_seated"]) or "-"
         print(
             f"{r['episode']:3d} {r['rewarded_at']:6d} {seated:>6} {kind:>6} {prongs:>6} "
             f"{r['depth_mm']:5.1f} {r['roll']:+6.3f} {r['x_mm']:+5.1f} {r['y_mm']:+5.1f}  "

@@ -143,6 +143,15 @@ def test_policy_audit_runs_the_episode_past_the_first_reward(clip_checkpoint, ca
         assert r["steps"] == 4 or r["ended_by"] != "time_limit"  # 3 steps on, or a safety stop
         assert r["prongs_seated"] == (0, 0) and -60.0 < r["depth_mm"] < -40.0
         assert abs(r["roll"]) < 0.05 and abs(r["x_mm"]) < 10.0 and abs(r["y_mm"]) < 10.0
+    # the peg has no prongs and no roll (the agent's spaces are the same: state ++ 8, 7 joints)
+    (peg,) = reward_audit.policy_episodes(
+        clip_checkpoint, constant_ensemble(3.0, 4.0), "PegInsertFixed-v0", 1, 7, after=2
+    )
+    assert peg["kind"] == "false" and peg["prongs_seated"] == () and np.isnan(peg["roll"])
+    reward_audit.print_policy_rows([peg])
+    assert "  k=0: 0 of 1 (1 not seated, 0 not rewarded or stopped before)" in (
+        capsys.readouterr().out.splitlines()
+    )
     models = constant_ensemble(-1.0, 4.0).save(tmp_path / "models")
     reward_audit.main(["policy", str(clip_checkpoint), str(models), "--env", "ClipInsertFixed-v0",
                        "--episodes", "1"])  # fmt: skip
