@@ -112,17 +112,24 @@ def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
     env.close()
 
 
-def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
-    env = make_env(PipelineConfig(env_id="PegInsertFixed-v0", vision=False),
-                   audit_dir=tmp_path / "agent" / "rewarded_frames")  # fmt: skip
+def _one_still_episode(env_id: str, folder: Path):
+    """A state-only env with the audit, one episode of zero actions: the env and its
+    ``episode_ends.csv`` row."""
+    env = make_env(PipelineConfig(env_id=env_id, vision=False),
+                   audit_dir=folder / "agent" / "rewarded_frames")  # fmt: skip
     assert env.observation_space.shape == (24,)
     env.reset(seed=0)
     done = False
     while not done:
-        _, reward, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
+        _, _, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
         done = terminated or truncated
-    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
+    with open(folder / "agent" / "episode_ends.csv", newline="") as f:
         (end,) = list(csv.DictReader(f))
+    return env, end
+
+
+def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
+    env, end = _one_still_episode("PegInsertFixed-v0", tmp_path)
     assert end["episode"] == "0" and end["ended_by"] == "time_limit" and end["steps"] == "40"
     opening, frame = env.unwrapped.socket_frame()
     tip = 1000.0 * (frame.T @ (env.unwrapped.plug_tip()[0] - opening))
@@ -135,15 +142,7 @@ def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
 
 
 def test_clip_episode_ends_record_its_prongs_and_roll(tmp_path):
-    env = make_env(PipelineConfig(env_id="ClipInsertFixed-v0", vision=False),
-                   audit_dir=tmp_path / "agent" / "rewarded_frames")  # fmt: skip
-    env.reset(seed=0)
-    done = False
-    while not done:
-        _, _, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
-        done = terminated or truncated
-    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
-        (end,) = list(csv.DictReader(f))
+    env, end = _one_still_episode("ClipInsertFixed-v0", tmp_path)
     # held 5 cm above the housing: neither prong in, the clip upright to the joints' noise
     assert end["prongs"] == "00" and end["inserted"] == "0"
     assert float(end["roll"]) == pytest.approx(env.unwrapped.roll(), abs=5e-4)
