@@ -127,15 +127,17 @@ class ClipInsertEnv(InsertionEnv):
             and outward <= HOUSING.pocket
         )
 
+    def prong_tip(self, name: str) -> np.ndarray:
+        """One prong's tip in the housing's frame (m; z above the opening, negative inside)."""
+        opening, frame = self.socket_frame()
+        return frame.T @ (self.data.site_xpos[self._prong_tips[name]] - opening)
+
     def roll(self) -> float:
         """The clip's roll about the housing's x axis (rad; + puts the right prong lower), from
         the depths of the two prong tips (a prong's flexion hardly moves its tip's depth)."""
-        opening, frame = self.socket_frame()
-        right, left = (
-            (frame.T @ (self.data.site_xpos[self._prong_tips[n]] - opening))[2]
-            for n in ("right", "left")
+        lower = (self.prong_tip("left")[2] - self.prong_tip("right")[2]) / (
+            2.0 * HOUSING.half_spacing
         )
-        lower = (left - right) / (2.0 * HOUSING.half_spacing)
         return float(np.arcsin(np.clip(lower, -1.0, 1.0)))
 
     def prong_flex(self, name: str) -> float:
@@ -157,8 +159,7 @@ class ClipInsertEnv(InsertionEnv):
             "radial_offset": float(np.hypot(local[0], local[1])),
         }
         for name, is_seated in zip(PRONG_SIDES, seated, strict=True):
-            prong_tip = frame.T @ (self.data.site_xpos[self._prong_tips[name]] - opening)
             state[f"prong_{name}_seated"] = is_seated
-            state[f"prong_{name}_depth"] = float(-prong_tip[2])
+            state[f"prong_{name}_depth"] = float(-self.prong_tip(name)[2])
             state[f"prong_{name}_flex"] = self.prong_flex(name)
         return state

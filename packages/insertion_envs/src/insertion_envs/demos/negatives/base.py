@@ -93,11 +93,7 @@ class NegativeDemonstrator:
         ``CLIP_GUARD_DEPTH`` (the deeper one may be seated)."""
         if not is_keyed(self.env):
             return GUARD_DEPTH - self.true_depth()
-        opening, frame = self.env.socket_frame()
-        depths = [
-            -(frame.T @ (self.env.data.site(f"prong_{name}_tip").xpos - opening))[2]
-            for name in PRONG_SIDES
-        ]
+        depths = [-self.env.prong_tip(name)[2] for name in PRONG_SIDES]
         return CLIP_GUARD_DEPTH - float(min(depths))
 
     def guard_tripped(self) -> bool:
