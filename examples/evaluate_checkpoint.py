@@ -27,9 +27,8 @@ def success_rate(policy, env, episodes: int, noise: float, seed: int) -> float:
         obs, _ = env.reset(seed=seed + i)
         done, success = False, False
         while not done:
-            action = policy.agent_action(obs) + rng.normal(0.0, noise, policy.actor.act_dim)
-            env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0))
-            obs, _, terminated, truncated, info = env.step(env_action.astype(np.float32))
+            action = policy.perturbed(obs, rng.normal(0.0, noise, policy.actor.act_dim))
+            obs, _, terminated, truncated, info = env.step(action)
             success = success or bool(info["is_success"])
             done = terminated or truncated
         successes += success

@@ -63,9 +63,8 @@ def policy_episodes(
         rewarded, seated = [], []  # per step
         step, done = 0, False
         while not done and (row["rewarded_at"] is None or step < row["rewarded_at"] + after):
-            action = policy.agent_action(obs) + rng.normal(0.0, noise, policy.actor.act_dim)
-            env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0)).astype(np.float32)
-            obs, reward, terminated, truncated, info = env.step(env_action)
+            action = policy.perturbed(obs, rng.normal(0.0, noise, policy.actor.act_dim))
+            obs, reward, terminated, truncated, info = env.step(action)
             step += 1
             done = terminated or truncated
             rewarded.append(bool(reward > 0))

@@ -360,3 +360,15 @@ def test_self_imitation_relabels_rewarded_episodes_only():
             assert not expert.any() and not positive.any()
     assert rewarded > 0 and unrewarded > 0  # both kinds happened, so both branches were checked
     assert trainer.replay.field("expert")[:n_demo].all()  # the demos are untouched
+
+
+def test_perturbed_policy_adds_the_noise_in_agent_units_and_stays_in_the_box():
+    env = make_env()
+    policy = Trainer(env, fast().replace(progress_bar=False), scripted_demos(2, 1)).policy
+    obs, _ = env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape)
+    np.testing.assert_allclose(policy.perturbed(obs, zero), policy(obs))
+    low, high = env.action_space.low, env.action_space.high
+    np.testing.assert_allclose(policy.perturbed(obs, zero + 10.0), high)
+    np.testing.assert_allclose(policy.perturbed(obs, zero - 10.0), low)
+    assert policy.perturbed(obs, zero).dtype == env.action_space.dtype

@@ -70,6 +70,12 @@ class Policy:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.scaler.to_env(self.agent_action(obs)).astype(self.action_dtype)
 
+    def perturbed(self, obs: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """The action with ``noise`` (agent units) added as exploration adds it, clipped to
+        [-1, 1] there, in the env's Box."""
+        action = np.clip(self.agent_action(obs) + noise, -1.0, 1.0)
+        return self.scaler.to_env(action).astype(self.action_dtype)
+
     @classmethod
     def for_env(cls, actor: Actor, normalizer: ObservationNormalizer, env: gym.Env) -> Policy:
         space = env.action_space
