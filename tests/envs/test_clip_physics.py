@@ -69,6 +69,24 @@ def test_rolled_clip_seats_one_prong_only(env_id):
         assert all(not i["is_success"] for _, i in history)
 
 
+@pytest.mark.parametrize("shove", [0.002, -0.0015])
+def test_clip_shoved_along_the_prong_line_on_the_floor_stays_seated(shove):
+    """The floor ramps keep both barbs under their lips when a seated clip is shoved sideways.
+    Without them the soft prongs let it float 0.5-0.7 mm and a barb comes off its lip (seen
+    with these seeds), a state the wrist camera cannot tell from an insertion."""
+    env = gym.make("ClipInsertRandom-v0", use_camera=False, terminate_on_success=False)
+    for seed in (3013, 3025):
+        env.reset(seed=seed)
+        inserter = PrivilegedInserter(env.unwrapped, depth=0.013, insert_lead=0.01, max_speed=0.03)
+        for step in range(60):
+            if step == 30:  # on the floor by now: shove it along the prong line, pressing on
+                inserter.aim_offset[1] = shove
+            _, _, terminated, _, info = env.step(inserter())
+            assert not terminated, info["terminated_by"]
+        assert info["prong_left_depth"] > HOUSING.depth - 0.001, info
+        assert info["prongs_seated"] == (True, True), (seed, info)
+
+
 def test_prong_flexion_never_shows_in_the_state():
     """While the prongs bend, the state's joint entries are exactly the seven arm joints."""
     env = gym.make("ClipInsertFixed-v0", use_camera=False)

@@ -168,9 +168,11 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
     higher = {"right": "left", "left": "right"}[lower]
     for i in range(2):
         info = _held_to_the_time_limit(env, demo, seed=3200 + i)
-        # as deep as an insertion goes (the tip ~9 mm in), with a prong short of its catch
-        assert info["insertion_depth"] > 0.007 and sum(info["prongs_seated"]) <= 1
+        # the lower prong on the floor, the point between the tips over 6 mm in (an insertion
+        # ~10), with a prong short of its catch
+        assert info[f"prong_{lower}_depth"] > HOUSING.depth - 0.0015
+        assert info["insertion_depth"] > 0.006 and sum(info["prongs_seated"]) <= 1
         assert info[f"prong_{lower}_depth"] > info[f"prong_{higher}_depth"] + 0.002
-        # the env's roll measures the drawn one (0.12-0.17 rad, the lower prong's way)
+        # the env's roll measures the drawn one (0.17-0.22 rad, the lower prong's way)
         assert env.unwrapped.roll() == pytest.approx(demo.roll, abs=0.03)
     env.close()

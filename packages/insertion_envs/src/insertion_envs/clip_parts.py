@@ -83,6 +83,8 @@ class ClipHousing:
     pocket: float = 0.003  # outer wall under the lip (relaxed barb at 2.5 mm: 0.5 mm)
     lip_thickness: float = 0.002
     depth: float = 0.010  # hole floor below the opening
+    ramp_height: float = 0.003  # floor ramp on the hole's inner side, up to the inner wall
+    ramp_foot: float = 0.0012  # its foot on the floor: 0.3 mm in from a prong tip (0.9 mm)
     half_width: float = 0.02  # block half-extent across the holes (x)
     half_length: float = 0.03  # block half-extent along the holes (y)
     base_depth: float = 0.045  # solid block under the holes, down to the pan-tilt bracket
@@ -220,6 +222,34 @@ def _box(body: mujoco.MjsBody, name: str, lo, hi, rgba=SOCKET_RGBA) -> None:
     geom.friction = CLIP_FRICTION
 
 
+def _add_floor_ramp(body: mujoco.MjsBody, name: str, side: float, housing: ClipHousing) -> None:
+    """A slope at the foot of a hole's inner wall, from ``ramp_foot`` inside the hole's centre
+    on the floor up to ``ramp_height`` on the inner wall: a prong tip pressed onto the floor
+    beside its rest position is pushed back outwards, under its lip. Without it the soft
+    prongs let the clip float ~0.8 mm along the prong line on the floor, one barb off its lip.
+    A box tilted about x whose top face is the slope; the rest of it lies inside the block."""
+    h = housing
+    run, rise = h.inner_wall - h.ramp_foot, h.ramp_height
+    length = float(np.hypot(run, rise))
+    # slope's normal, out of the block into the hole (housing y, z): outwards and up
+    normal = np.array([side * rise, run]) / length
+    foot = np.array([side * (h.half_spacing - h.ramp_foot), -h.depth])
+    top = np.array([side * (h.half_spacing - h.inner_wall), -h.depth + rise])
+    half_thickness = 0.002
+    centre = (foot + top) / 2 - half_thickness * normal
+    angle = np.arctan2(-normal[0], normal[1])  # turns the box's z onto the normal
+    geom = add_fixture_geom(
+        body,
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[h.half_x, length / 2, half_thickness],
+        pos=[0.0, centre[0], centre[1]],
+        quat=[np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0],
+        rgba=SOCKET_RGBA,
+    )
+    geom.friction = CLIP_FRICTION
+
+
 def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
     """The block with its two holes, out of boxes (MuJoCo has no concave primitives): two side
     slabs across the holes' x extent, a strip between the holes, and on each outer side a lip
@@ -244,6 +274,9 @@ def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
         ):
             lo, hi = sorted((side * (c + offset), side * Y))
             _box(body, f"hole_{name}_{part}", [-hx, lo, z_lo], [hx, hi, z_hi])
+    for name, side in PRONG_SIDES.items():
+        if h.ramp_height > 0:
+            _add_floor_ramp(body, f"hole_{name}_ramp", side, h)
     _box(body, "housing_base", [-W, -Y, -h.base_depth], [W, Y, -D], rgba=HOUSING_RGBA)
     # Marks on the housing's face beside each hole: drawn only (they help to see the holes).
     for name, side in PRONG_SIDES.items():

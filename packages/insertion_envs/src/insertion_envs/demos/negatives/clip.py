@@ -4,7 +4,7 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
 * ``one_prong``: rolls the clip 0.13-0.16 rad about the housing's x axis (one prong lower than
   the other), pushes until the point between the prong tips is 3.5-4.5 mm in and holds there:
   the lower prong snaps in, the higher one stays on its lip;
-* ``rolled_jab_right`` and ``rolled_jab_left``: the clip rolled 0.12-0.17 rad about the
+* ``rolled_jab_right`` and ``rolled_jab_left``: the clip rolled 0.17-0.22 rad about the
   housing's x axis, the right or the left prong lower, and jabbed in fast to the holes' floor:
   both prongs go 6-10 mm down, but a barb slips past its lip without catching under it (an
   agent trained without them was paid by the classifiers for this state more often than for
@@ -85,15 +85,16 @@ class OneProng(NegativeDemonstrator):
 
 
 class RolledJab(NegativeDemonstrator):
-    """The clip rolled 0.12-0.17 rad about the housing's x axis, the right prong lower (the
+    """The clip rolled 0.17-0.22 rad about the housing's x axis, the right prong lower (the
     left with :class:`RolledJabLeft`), lined up as carefully as for ``one_prong``, then jabbed
     in (80 mm/s, a 20 mm lead) until it stops on the holes' floor, and held there. Pushed
-    slowly, the higher prong's barb stops on its lip (``one_prong``); jabbed, the clip goes
-    down as far as an insertion, the lower prong to the floor, but a barb slips past its lip's
-    edge bent inwards and ends short of catching: one prong seated or none. From the wrist
-    camera this differs from an insertion only by the roll. Rolled less, the jab often seats
-    both prongs all the same (measured on ``ClipInsertRandom-v0``: 9 of 30 jabs rolled
-    0.09-0.16 rad either way, all under 0.105; none of 40 at 0.12-0.17).
+    slowly, the higher prong's barb stops on its lip (``one_prong``); jabbed, the lower prong
+    goes to the floor (9-10 mm in) and the point between the tips 6-7 mm in, while the higher
+    prong's barb stays on its lip or slips past its edge bent inwards without catching: one
+    prong seated or none. From the wrist camera this is near an insertion but for the roll.
+    Rolled less, the holes' floor ramps turn the jab into an insertion (measured on
+    ``ClipInsertRandom-v0``: 26 of 30 jabs rolled 0.12-0.17 rad either way seated both
+    prongs, none of 30 at 0.17-0.22).
 
     The two ways look different from the wrist camera (classifiers shown only one way were
     fooled by the other), hence two strategies, each of which a split of the demonstrations
@@ -118,7 +119,7 @@ class RolledJab(NegativeDemonstrator):
 
     def draw_roll(self) -> float:
         """This episode's roll (rad) about the housing's x axis."""
-        return self.roll_sign * self.rng.uniform(0.12, 0.17)
+        return self.roll_sign * self.rng.uniform(0.17, 0.22)
 
     def _setup(self) -> None:
         self.roll = self.draw_roll()
