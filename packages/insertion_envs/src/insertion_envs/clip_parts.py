@@ -20,7 +20,9 @@ housing's +y side; both are called ``left`` (the robot's left at zero pan).
 Snap fit. A hole is square across (x) and longer than the prong inwards (room to flex); at the
 opening a lip overhangs its outer side. Going in, a barb's slope rides the lip's edge and
 bends the prong inwards; past the lip the prong springs back and the barb's flat top (the
-catch) sits under the lip's underside: it is seated and cannot be pulled straight out.
+catch) sits under the lip's underside: it is seated and cannot be pulled straight out. On
+the floor a ramp at the foot of the inner wall pushes a tip that lands beside its rest position
+back out, so a clip pressed to the floor keeps both barbs under their lips.
 """
 
 from __future__ import annotations
@@ -252,8 +254,8 @@ def _add_floor_ramp(body: mujoco.MjsBody, name: str, side: float, housing: ClipH
 
 def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
     """The block with its two holes, out of boxes (MuJoCo has no concave primitives): two side
-    slabs across the holes' x extent, a strip between the holes, and on each outer side a lip
-    strip at the opening over a pocket strip set further out."""
+    slabs across the holes' x extent, a strip between the holes, on each outer side a lip
+    strip at the opening over a pocket strip set further out, and each hole's floor ramp."""
     h = housing
     c, hx, W, Y, D, t = (
         h.half_spacing,
