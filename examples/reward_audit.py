@@ -21,11 +21,12 @@ last held wrist-camera frame there (``face_<x>_<y>mm.png``, in the audit's frame
 ``roll`` (the clip): the clip rolled by each given angle about the housing's x axis, either
 way, and jabbed in as ``rolled_jab_right`` and ``_left`` do, without their guard, then held;
 over the frames with the clip down (``--depth`` mm or more in), how many were inserted (both
-prongs seated: a little roll seats them all the same) and how many of the inserted and of the
-others the ensemble rewards. The false ones should not be rewarded, the real ones should.
+prongs seated: the floor ramps seat most jabs rolled up to 0.17 rad) and how many of the
+inserted and of the others the ensemble rewards. The false ones should not be rewarded, the
+real ones should.
 ``--frames DIR`` saves each jab's last wrist-camera frame there (``roll_<angle>.png``).
 
-    python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.08 0.1 0.12 0.15
+    python examples/reward_audit.py roll <reward_models> --rolls 0 0.05 0.1 0.15 0.2
 
 When the reward is right on each frame but comes too soon in an agent's episode, see
 ``policy_audit.py``.
@@ -213,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
     o = commands.add_parser("roll", help="jab the clip in rolled about the housing's x axis")
     o.add_argument("models", type=Path, help="reward model folder")
     o.add_argument("--env", default="ClipInsertRandom-v0")
-    o.add_argument("--rolls", type=float, nargs="+", default=[0.0, 0.05, 0.08, 0.1, 0.12, 0.15])
+    o.add_argument("--rolls", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2])
     o.add_argument("--seed", type=int, default=4500)
     o.add_argument("--depth", type=float, default=6.0, help="mm in: the clip counts as down")
     o.add_argument("--frames", type=Path, help="save each jab's last frame here")

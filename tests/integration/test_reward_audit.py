@@ -61,13 +61,14 @@ def test_face_holds_the_clip_above_the_face_when_asked(tmp_path):
 
 
 def test_roll_tells_rolled_insertions_from_rolled_clips_short_of_the_catch(capsys, tmp_path):
-    rows = reward_audit.roll(constant_ensemble(3.0, 4.0), "ClipInsertFixed-v0", [0.0, 0.15], 7, 6.0)
-    assert [r["roll"] for r in rows] == [0.0, 0.15, -0.15]
+    rows = reward_audit.roll(constant_ensemble(3.0, 4.0), "ClipInsertFixed-v0", [0.0, 0.2], 7, 6.0)
+    assert [r["roll"] for r in rows] == [0.0, 0.2, -0.2]
     straight, *rolled = rows
-    # straight in, the clip is seated; rolled 0.15 rad it goes as deep with a prong short
+    # straight in, the clip is seated; rolled 0.2 rad (the floor ramps seat a jab rolled 0.15)
+    # the lower prong goes to the floor, the point between the tips over 6 mm in, one prong short
     assert straight["prongs_seated"] == 2 and straight["real"] >= 5 and straight["false"] <= 2
     for r in rolled:
-        assert r["end_depth_mm"] > 7.0 and r["prongs_seated"] <= 1 and r["real"] == 0
+        assert r["end_depth_mm"] > 6.0 and r["prongs_seated"] <= 1 and r["real"] == 0
         assert r["false"] >= 10 and r["false_rewarded"] == r["false"]  # the ensemble pays all
     models = constant_ensemble(-1.0, 4.0).save(tmp_path / "models")
     frames = tmp_path / "frames"
@@ -78,11 +79,11 @@ def test_roll_tells_rolled_insertions_from_rolled_clips_short_of_the_catch(capsy
             "--env",
             "ClipInsertFixed-v0",
             "--rolls",
-            "0.15",
+            "0.2",
             "--frames",
             str(frames),
         ]
     )
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == 3 and lines[1].split()[:1] == ["+0.15"] and " 0 of " in lines[1]
-    assert sorted(f.name for f in frames.glob("*.png")) == ["roll_+0.15.png", "roll_-0.15.png"]
+    assert len(lines) == 3 and lines[1].split()[:1] == ["+0.20"] and " 0 of " in lines[1]
+    assert sorted(f.name for f in frames.glob("*.png")) == ["roll_+0.20.png", "roll_-0.20.png"]
