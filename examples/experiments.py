@@ -64,9 +64,14 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         seed=params["seed"],
         agent=trial_agent_config(params),
     )
+    # demos or classifiers made otherwise than the default get their own folder
     kind = "vision" if config.vision else "state"
-    if config.vision and config.reward_offset_weight:  # other classifiers: their own folder
+    if (config.positive, config.negative) != (PipelineConfig.positive, PipelineConfig.negative):
+        kind += f"-demos{config.positive}+{config.negative}"
+    if config.vision and config.reward_offset_weight:
         kind += f"-offset{config.reward_offset_weight:g}"
+    if config.vision and config.reward_steps != PipelineConfig.reward_steps:
+        kind += f"-steps{config.reward_steps}"
     shared = trial_dir.parent.parent / "shared" / f"{config.env_id}-{kind}"
     paths = RunPaths(trial_dir, shared=shared)
     # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
@@ -221,12 +226,18 @@ EXPERIMENTS = {
                 "reward_offset_weight": 1.0,
                 "agent_overrides": {"critic_layer_norm": True},
             },
+            critic_layer_norm_reward2000={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_steps": 2000,
+                "agent_overrides": {"critic_layer_norm": True},
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
         "classifiers that keep the clip's offset from the holes in their features (not in the "
         "paper; the LayerNorm agent's clip came down 0.5-1 mm off along the prong line, where "
-        "one barb does not catch).",
+        "one barb does not catch), and on classifiers trained 2000 steps instead of 1000 (on "
+        "the ramped housing's demos those of 1000 steps rewarded the clip on the housing's face).",
     ),
     "visual_features": Experiment(
         insertion_trial,
