@@ -46,6 +46,20 @@ def exclusive(lock_file: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def shared_name(config: PipelineConfig) -> str:
+    """The experiment's shared folder of a trial's demos and classifiers: one per env and way
+    of making them (``PegInsertRandom-v0-vision``; demos or classifiers made otherwise than
+    the default get their own, e.g. ``...-vision-offset1``)."""
+    kind = "vision" if config.vision else "state"
+    if (config.positive, config.negative) != (PipelineConfig.positive, PipelineConfig.negative):
+        kind += f"-demos{config.positive}+{config.negative}"
+    if config.vision and config.reward_offset_weight:
+        kind += f"-offset{config.reward_offset_weight:g}"
+    if config.vision and config.reward_steps != PipelineConfig.reward_steps:
+        kind += f"-steps{config.reward_steps}"
+    return f"{config.env_id}-{kind}"
+
+
 def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str, Any]:
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
@@ -64,15 +78,7 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         seed=params["seed"],
         agent=trial_agent_config(params),
     )
-    # demos or classifiers made otherwise than the default get their own folder
-    kind = "vision" if config.vision else "state"
-    if (config.positive, config.negative) != (PipelineConfig.positive, PipelineConfig.negative):
-        kind += f"-demos{config.positive}+{config.negative}"
-    if config.vision and config.reward_offset_weight:
-        kind += f"-offset{config.reward_offset_weight:g}"
-    if config.vision and config.reward_steps != PipelineConfig.reward_steps:
-        kind += f"-steps{config.reward_steps}"
-    shared = trial_dir.parent.parent / "shared" / f"{config.env_id}-{kind}"
+    shared = trial_dir.parent.parent / "shared" / shared_name(config)
     paths = RunPaths(trial_dir, shared=shared)
     # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
     # paper taught each task once and trained its agents from that teaching.

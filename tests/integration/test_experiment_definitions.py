@@ -14,7 +14,8 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 EXPERIMENTS = EXAMPLES / "experiments.py"
 sys.path.insert(0, str(EXAMPLES))
 
-from experiments import trial_agent_config  # noqa: E402
+from experiments import shared_name, trial_agent_config  # noqa: E402
+from pipeline import PipelineConfig  # noqa: E402
 
 
 def test_every_experiment_variant_is_runnable():
@@ -48,3 +49,25 @@ def test_pretraining_arms_pretrain_as_question_4_asks():
                 assert config.use_bc and config.use_classification and config.use_progress
                 assert config.use_negative_demos and config.ac_ramp == "quadratic", variant
             assert config.critic_layer_norm == (name == "pretraining_layer_norm"), variant
+
+
+def test_demos_and_classifiers_made_otherwise_are_not_shared_with_the_default():
+    default = PipelineConfig(env_id="ClipInsertRandom-v0")
+    assert shared_name(default) == "ClipInsertRandom-v0-vision"
+    names = {
+        shared_name(PipelineConfig(env_id="ClipInsertRandom-v0", **change))
+        for change in (
+            {},
+            {"vision": False},
+            {"reward_steps": 2000},
+            {"reward_offset_weight": 1.0},
+            {"negative": 30},
+            {"reward_offset_weight": 1.0, "reward_steps": 2000},
+        )
+    }
+    assert len(names) == 6
+    # without vision there are no classifiers: their settings do not split the demos
+    assert (
+        shared_name(PipelineConfig(env_id="ClipInsertRandom-v0", vision=False, reward_steps=2000))
+        == "ClipInsertRandom-v0-state"
+    )
