@@ -210,10 +210,17 @@ def add_clip(spec: mujoco.MjSpec, body: mujoco.MjsBody, clip: Clip) -> None:
         touch.objname = f"prong_{name}_touch_zone"
 
 
+def _housing_geom(body: mujoco.MjsBody, **attributes) -> mujoco.MjsGeom:
+    """A geom of the housing: a fixture geom (``add_fixture_geom``) with plastic friction."""
+    geom = add_fixture_geom(body, **attributes)
+    geom.friction = CLIP_FRICTION
+    return geom
+
+
 def _box(body: mujoco.MjsBody, name: str, lo, hi, rgba=SOCKET_RGBA) -> None:
     """An axis-aligned fixture box between two corners (mount frame)."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    geom = add_fixture_geom(
+    _housing_geom(
         body,
         name=name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -221,7 +228,6 @@ def _box(body: mujoco.MjsBody, name: str, lo, hi, rgba=SOCKET_RGBA) -> None:
         pos=(hi + lo) / 2,
         rgba=rgba,
     )
-    geom.friction = CLIP_FRICTION
 
 
 def _add_floor_ramp(body: mujoco.MjsBody, name: str, side: float, housing: ClipHousing) -> None:
@@ -240,7 +246,7 @@ def _add_floor_ramp(body: mujoco.MjsBody, name: str, side: float, housing: ClipH
     half_thickness = 0.002
     centre = (foot + top) / 2 - half_thickness * normal
     angle = np.arctan2(-normal[0], normal[1])  # turns the box's z onto the normal
-    geom = add_fixture_geom(
+    _housing_geom(
         body,
         name=name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -249,7 +255,6 @@ def _add_floor_ramp(body: mujoco.MjsBody, name: str, side: float, housing: ClipH
         quat=[np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0],
         rgba=SOCKET_RGBA,
     )
-    geom.friction = CLIP_FRICTION
 
 
 def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
@@ -276,8 +281,8 @@ def add_clip_housing(body: mujoco.MjsBody, housing: ClipHousing) -> None:
         ):
             lo, hi = sorted((side * (c + offset), side * Y))
             _box(body, f"hole_{name}_{part}", [-hx, lo, z_lo], [hx, hi, z_hi])
-    for name, side in PRONG_SIDES.items():
-        if h.ramp_height > 0:
+    if h.ramp_height > 0:
+        for name, side in PRONG_SIDES.items():
             _add_floor_ramp(body, f"hole_{name}_ramp", side, h)
     _box(body, "housing_base", [-W, -Y, -h.base_depth], [W, Y, -D], rgba=HOUSING_RGBA)
     # Marks on the housing's face beside each hole: drawn only (they help to see the holes).
