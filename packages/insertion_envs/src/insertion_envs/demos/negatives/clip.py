@@ -6,9 +6,10 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
   the lower prong snaps in, the higher one stays on its lip;
 * ``rolled_jab_right`` and ``rolled_jab_left``: the clip rolled 0.17-0.22 rad about the
   housing's x axis, the right or the left prong lower, and jabbed in fast to the holes' floor:
-  both prongs go 6-10 mm down, but a barb slips past its lip without catching under it (an
-  agent trained without them was paid by the classifiers for this state more often than for
-  insertions); one strategy per way, as the two look different from the wrist camera;
+  the lower prong goes to the floor, but the higher one's barb stays on its lip or slips past
+  it without catching under it (an agent trained without them was paid by the classifiers for
+  this state more often than for insertions); one strategy per way, as the two look different
+  from the wrist camera;
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
 * ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the housing's geometry: the clip
