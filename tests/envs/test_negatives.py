@@ -103,8 +103,12 @@ def test_slide_on_face_sweeps_the_face_on_the_cameras_side():
         assert np.mean(np.abs(path[:, 2]) < 0.0015) > 0.8
         # ... and to and fro over the +x half of the face, round the holes
         angles = np.arctan2(path[:, 1], path[:, 0])
-        assert angles.max() > 1.0 and angles.min() < -1.0
-        assert np.mean(np.abs(angles) < np.radians(120)) > 0.8
+        assert angles.max() > 0.7 and angles.min() < -0.7
+        assert np.mean(np.abs(angles) < np.radians(90)) > 0.8
+        # ... in and out over most of 5-12 mm off in one episode, also right on the +x side
+        radii = np.hypot(path[:, 0], path[:, 1])
+        assert radii.max() - radii.min() > 0.004 and radii.max() < 0.0135
+        assert np.sum(np.abs(angles) < np.radians(20)) >= 3
     env.close()
 
 

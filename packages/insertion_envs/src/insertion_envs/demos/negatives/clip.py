@@ -13,7 +13,7 @@ prong is 4 mm across), ``stop_short`` (barbs on the lips, not past them) and ``t
 * ``misaligned_prongs``: the clip turned 0.25-0.4 rad about its axis against the housing, so
   the prongs land beside their holes, and pushed there;
 * ``slide_on_face`` and ``edge_hover`` (:mod:`.face`) with the housing's geometry: the clip
-  slid on the face 5-13 mm off the holes on the wrist camera's side, and weaving across the
+  slid on the face 5-12 mm off the holes on the wrist camera's side, and weaving across the
   housing's edges (agents trained without them found that the reward classifiers took the clip
   resting on the face 5-11 mm off on that side, and half over an edge just above the face,
   for inserted).
@@ -168,14 +168,33 @@ class MisalignedProngs(NegativeDemonstrator):
 
 
 class ClipSlideOnFace(SlideOnFace):
-    """``slide_on_face`` for the clip: 5-13 mm off the holes (the point between the prong
-    tips), pressing 2 mm, over bearings -100 to +100 degrees from +x, one sweep there and back
-    in 16-24 steps (3.2-4.8 s): the prongs stay on the face."""
+    """``slide_on_face`` for the clip: pressing 2 mm, over bearings -75 to +75 degrees from
+    +x, one sweep there and back in 16-24 steps (3.2-4.8 s), while the distance off the holes
+    (the point between the prong tips) swings between 5 and 12 mm and back at 0.62 times that
+    pace: the prongs stay on the face.
 
-    radius_range = (0.005, 0.013)
-    sweep = np.radians(100.0)
+    The distance swings, rather than being drawn once per episode as the peg's is, because
+    the classifiers learn the face on the camera's side from two or three of these episodes
+    (the held-out split may take one): an agent on classifiers that had two, each at one
+    distance, was rewarded for the clip on the face 5-11.5 mm off along +x."""
+
+    radius_range = (0.005, 0.012)
+    sweep = np.radians(75.0)
     press = 0.002
     period_range = (16, 24)
+    #: Pace of the distance's swing, as a share of the bearing's (not a simple ratio: the
+    #: path does not retrace itself within an episode).
+    radial_pace = 0.62
+
+    def _setup(self) -> None:
+        super()._setup()
+        self.radial_start = self.rng.uniform(0.0, 2.0 * np.pi)
+
+    def _on_arc(self) -> np.ndarray:
+        near, far = self.radius_range
+        swing = 0.5 * (1.0 - np.cos(self.radial_pace * self.phase_angle + self.radial_start))
+        self.radius = near + (far - near) * swing
+        return super()._on_arc()
 
 
 class ClipEdgeHover(EdgeHover):
