@@ -3,7 +3,7 @@
 ``rescore``: the rewarded training frames an agent run saved (``<trial>/agent/rewarded_frames``,
 named ``..._inserted_...png`` or ``..._NOT_inserted_...png`` by the ground truth), scored again by
 an ensemble (for instance one retrained with more negatives): how many of the real and of the
-false insertions it still rewards.
+false insertions it still rewards, and of the false ones those 2 mm or more in the hole.
 
     python examples/reward_audit.py rescore <new>/reward_models <trial>/agent/rewarded_frames
 
@@ -48,6 +48,9 @@ from reward_vision import RewardEnsemble
 
 #: Default height (mm) of the held plug's tip above the face: 1 mm below it, pressing on it.
 PRESS_HEIGHT = -1.0
+#: Depth (mm) from which ``rescore`` counts a false insertion as down in the hole rather than
+#: on the face.
+DOWN_MM = 2.0
 
 
 class HoldOnFace(NegativeDemonstrator):
@@ -177,13 +180,15 @@ def roll(
 
 
 def rescore(ensemble: RewardEnsemble, folder: Path) -> dict[str, int]:
-    """How many of the saved real and false insertions ``ensemble`` rewards."""
+    """How many of the saved real and false insertions ``ensemble`` rewards; of the false ones,
+    also those down in the hole (``DOWN_MM`` or more in, by the frame's name)."""
     from PIL import Image
 
     files = sorted(folder.glob("*.png"))
     if not files:
         raise SystemExit(f"{folder}: no rewarded frames (*.png) there")
     real = np.array(["_NOT_inserted_" not in f.name for f in files])
+    down = ~real & np.array([_depth_mm(f.name) >= DOWN_MM for f in files])
     images = np.stack([np.asarray(Image.open(f).convert("RGB")) for f in files])
     rewarded = ensemble.reward(images).astype(bool)
     return {
@@ -191,7 +196,17 @@ def rescore(ensemble: RewardEnsemble, folder: Path) -> dict[str, int]:
         "real_rewarded": int(rewarded[real].sum()),
         "false": int((~real).sum()),
         "false_rewarded": int(rewarded[~real].sum()),
+        "false_down": int(down.sum()),
+        "false_down_rewarded": int(rewarded[down].sum()),
     }
+
+
+def _depth_mm(name: str) -> float:
+    """The insertion depth a rewarded frame's name ends with (``..._-0.2mm.png``)."""
+    try:
+        return float(name.rsplit("_", 1)[1].removesuffix(".png").removesuffix("mm"))
+    except (IndexError, ValueError):
+        raise SystemExit(f"{name}: not a rewarded frame's name (..._<depth>mm.png)") from None
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -225,7 +240,9 @@ def main(argv: list[str] | None = None) -> None:
             n = rescore(ensemble, folder)
             print(
                 f"{folder}: still rewarded: {n['real_rewarded']} of {n['real']} real "
-                f"insertions, {n['false_rewarded']} of {n['false']} false ones"
+                f"insertions, {n['false_rewarded']} of {n['false']} false ones (of those "
+                f"{n['false_down_rewarded']} of {n['false_down']} {DOWN_MM:g} mm or more in "
+                "the hole, the rest on or above the face)"
             )
         return
     if args.command == "roll":

@@ -23,20 +23,28 @@ def frames(tmp_path):
     folder.mkdir()
     image = np.zeros((128, 128, 3), np.uint8)
     for name in ("ep0000_step010_inserted_7.0mm", "ep0001_step008_NOT_inserted_-0.2mm",
-                 "ep0002_step009_NOT_inserted_0.1mm"):  # fmt: skip
+                 "ep0002_step009_NOT_inserted_0.1mm",
+                 "ep0003_step011_NOT_inserted_8.5mm"):  # fmt: skip
         Image.fromarray(image).save(folder / f"{name}.png")
     return folder
 
 
 def test_rescore_counts_real_and_false_insertions(frames, tmp_path, capsys):
     assert reward_audit.rescore(constant_ensemble(5.0, 5.0), frames) == {
-        "real": 1, "real_rewarded": 1, "false": 2, "false_rewarded": 2
+        "real": 1, "real_rewarded": 1, "false": 3, "false_rewarded": 3,
+        "false_down": 1, "false_down_rewarded": 1,
     }  # fmt: skip
     # the reward needs every model above the threshold: one doubting model withholds it
     assert reward_audit.rescore(constant_ensemble(5.0, 0.0), frames)["false_rewarded"] == 0
     models = constant_ensemble(5.0, 5.0).save(tmp_path / "models")
     reward_audit.main(["rescore", str(models), str(frames)])
-    assert "still rewarded: 1 of 1 real insertions, 2 of 2 false ones" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "still rewarded: 1 of 1 real insertions, 3 of 3 false ones (of those 1 of 1" in out
+    (frames / "odd.png").write_bytes(
+        (frames / "ep0003_step011_NOT_inserted_8.5mm.png").read_bytes()
+    )
+    with pytest.raises(SystemExit, match="odd.png: not a rewarded frame's name"):
+        reward_audit.rescore(constant_ensemble(5.0, 5.0), frames)
     with pytest.raises(SystemExit, match="no rewarded frames"):
         reward_audit.rescore(constant_ensemble(5.0, 5.0), tmp_path)
 
