@@ -7,7 +7,8 @@ were paid for them by the reward classifiers (the clip first, then the peg on th
 socket). Each task gives the geometry in a subclass:
 
 * ``slide_on_face``: lands on the face some mm off the hole, presses lightly and slides to and
-  fro round it at that radius over an arc centred on the camera's side (+x of the socket);
+  fro round it at that radius over an arc centred on the camera's side (+x of the socket); the
+  clip's swings the radius in and out as it goes;
 * ``edge_hover``: goes to an edge of the block and weaves in and out across it while coming
   down from 6 mm above the face to its height; the edge taken turns from episode to episode,
   the camera's side (+x) first (for the peg, every other episode).
