@@ -187,14 +187,13 @@ class ClipSlideOnFace(SlideOnFace):
     radial_pace = 0.62
 
     def _setup(self) -> None:
-        super()._setup()
+        super()._setup()  # its one drawn radius goes unused here: _radius swings instead
         self.radial_start = self.rng.uniform(0.0, 2.0 * np.pi)
 
-    def _on_arc(self) -> np.ndarray:
+    def _radius(self) -> float:
         near, far = self.radius_range
         swing = 0.5 * (1.0 - np.cos(self.radial_pace * self.phase_angle + self.radial_start))
-        self.radius = near + (far - near) * swing
-        return super()._on_arc()
+        return near + (far - near) * swing
 
 
 class ClipEdgeHover(EdgeHover):

@@ -44,9 +44,13 @@ class SlideOnFace(NegativeDemonstrator):
         sense = self.rng.choice([-1.0, 1.0])
         self.rate = sense * 2.0 * np.pi / self.rng.uniform(*self.period_range)
 
+    def _radius(self) -> float:
+        """The distance (m) off the centre at the current point of the slide."""
+        return self.radius
+
     def _on_arc(self) -> np.ndarray:
         bearing = self.sweep * np.sin(self.phase_angle)
-        return self.radius * np.array([np.cos(bearing), np.sin(bearing)])
+        return self._radius() * np.array([np.cos(bearing), np.sin(bearing)])
 
     def target(self, local: np.ndarray) -> np.ndarray:
         if self.phase == "approach":
