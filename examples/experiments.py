@@ -64,9 +64,9 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
     ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``reward_offset_weight``,
-    ``eval_episodes``, and ``agent_overrides`` (config field -> value; ``edriad tune`` passes
-    its proposals here). The result is the evaluation plus ``total_reward``, the reward summed
-    over training."""
+    ``reward_hold_steps``, ``eval_episodes``, and ``agent_overrides`` (config field -> value;
+    ``edriad tune`` passes its proposals here). The result is the evaluation plus
+    ``total_reward``, the reward summed over training."""
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
@@ -74,6 +74,7 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         negative=params.get("negative", 25),
         reward_steps=params.get("reward_steps", 1000),
         reward_offset_weight=params.get("reward_offset_weight", 0.0),
+        reward_hold_steps=params.get("reward_hold_steps", 1),
         eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
         agent=trial_agent_config(params),
@@ -237,13 +238,21 @@ EXPERIMENTS = {
                 "reward_steps": 2000,
                 "agent_overrides": {"critic_layer_norm": True},
             },
+            critic_layer_norm_reward2000_hold3={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_steps": 2000,
+                "reward_hold_steps": 3,
+                "agent_overrides": {"critic_layer_norm": True},
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
         "classifiers that keep the clip's offset from the holes in their features (not in the "
         "paper; the LayerNorm agent's clip came down 0.5-1 mm off along the prong line, where "
         "one barb does not catch), and on classifiers trained 2000 steps instead of 1000 (on "
-        "the ramped housing's demos those of 1000 steps rewarded the clip on the housing's face).",
+        "the ramped housing's demos those of 1000 steps rewarded the clip on the housing's face), "
+        "and with the reward paid only once it has held 3 steps (not in the paper; the "
+        "classifiers reward the clip a step before its second prong seats).",
     ),
     "visual_features": Experiment(
         insertion_trial,

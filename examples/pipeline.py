@@ -73,6 +73,10 @@ class PipelineConfig:
     the plug's offset from the hole near the socket's face (labels from the demos' recorded
     joints and socket pose, ``insertion_envs.demos.hole_offsets``); 0, the paper's
     classifiers, has none."""
+    reward_hold_steps: int = 1
+    """Not in the paper (1: paid on the first rewarded image): steps in a row the visual
+    reward must hold before it is paid and ends the episode (``VisualRewardWrapper``'s
+    ``hold_steps``); the agent's demos end where it would first be paid."""
     eval_episodes: int = 20
     """Greedy episodes of the final policy, scored on ground truth."""
     seed: int = 0
@@ -173,7 +177,11 @@ def make_env(
         camera = LastImage(env) if audit_dir is not None else env
         # the env now ends episodes only on safety stops: those steps are never rewarded
         visual = VisualRewardWrapper(
-            camera, ensemble, terminate_on_success=True, env_terminates_on_failure=True
+            camera,
+            ensemble,
+            terminate_on_success=True,
+            env_terminates_on_failure=True,
+            hold_steps=config.reward_hold_steps,
         )
         return visual if audit_dir is None else RewardAudit(visual, camera, audit_dir)
     state = _StateOnly(gym.make(config.env_id, use_camera=False, **env_kwargs))
@@ -196,13 +204,13 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
     """Demos as the agent sees them: observations through the same features, rewards from
     the same visual classifiers as in interaction (the agent never sees ground truth).
 
-    A positive demo ends where the agent's episode would have: at the first visual reward
+    A positive demo ends where the agent's episode would have: at the first visual reward paid
     (or, without vision, the insertion); the steps the demonstrator held the plug in
     afterwards are classifier data, not agent transitions."""
     episodes = []
     for episode in dataset.iterate_episodes():
-        # Where the agent's episode would have ended: at the first visual reward (vision) or
-        # the first ground-truth insertion (state only).
+        # Where the agent's episode would have ended: at the first visual reward paid
+        # (vision) or the first ground-truth insertion (state only).
         positive = bool(np.asarray(episode.infos["positive"])[0])
         state = np.asarray(episode.observations["state"], np.float32)
         if config.vision:
@@ -210,7 +218,7 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
                 np.asarray(episode.observations["image"])
             )
             observations = np.concatenate([state, features], axis=1)
-            rewards = visual_reward[1:].astype(np.float32)
+            rewards = held_reward(visual_reward[1:], config.reward_hold_steps)
             ends = np.flatnonzero(rewards > 0)
         else:
             observations = state
@@ -235,6 +243,17 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
             )
         )
     return episodes
+
+
+def held_reward(rewards: np.ndarray, hold_steps: int) -> np.ndarray:
+    """Per-step visual rewards as ``VisualRewardWrapper(hold_steps=...)`` pays them: each
+    only once the rewards have held ``hold_steps`` steps in a row."""
+    rewards = np.asarray(rewards, np.float32)
+    held, run = np.zeros_like(rewards), 0
+    for i, r in enumerate(rewards):
+        run = run + 1 if r > 0 else 0
+        held[i] = r if run >= hold_steps else 0.0
+    return held
 
 
 def agent_config(config: PipelineConfig) -> edriad_agent.EDRIADConfig:

@@ -20,6 +20,7 @@ from pipeline import (  # noqa: E402
     RunPaths,
     agent_demos,
     demos_stage,
+    held_reward,
     make_env,
     reward_stage,
 )
@@ -174,6 +175,26 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     # Ground truth never ends the agent's episodes: only the visual reward does.
     assert env.unwrapped.terminate_on_success is False and env.terminate_on_success is True
     assert sum(d.positive for d in demos) == 3
+
+
+def test_held_reward_pays_only_runs_of_hold_steps():
+    rewards = np.array([1, 0, 1, 1, 0, 1, 1, 1, 1], np.float32)
+    np.testing.assert_array_equal(held_reward(rewards, 1), rewards)
+    np.testing.assert_array_equal(held_reward(rewards, 3), [0, 0, 0, 0, 0, 0, 0, 1, 1])
+
+
+def test_agent_demos_end_where_a_held_reward_is_first_paid(tiny_run):
+    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_hold_steps=2)
+    dataset = demos_stage(RunPaths(tiny_run), config)
+    ensemble = reward_stage(RunPaths(tiny_run), config)
+    assert make_env(config, ensemble).hold_steps == 2
+    demos = agent_demos(dataset, config, ensemble)
+    for episode, demo in zip(dataset.iterate_episodes(), demos, strict=True):
+        paid = held_reward(ensemble.reward(np.asarray(episode.observations["image"]))[1:], 2)
+        end = int(np.flatnonzero(paid)[0]) + 1 if paid.any() else len(episode.actions)
+        assert len(demo.actions) == end
+        np.testing.assert_array_equal(demo.rewards, paid[:end])
+        assert demo.terminations[-1] == bool(paid.any())
 
 
 def test_recorded_demos_give_the_classifiers_their_strategies(tiny_run):

@@ -152,3 +152,58 @@ def test_rejects_wrong_spaces():
         VisualRewardWrapper(BoxEnv(), constant_ensemble(0, 0))
     with pytest.raises(ValueError, match=r"Box\(0, 255, \(128, 128, 3\), uint8\)"):
         VisualRewardWrapper(SquareSocketEnv(image_size=64), constant_ensemble(0, 0))
+
+
+class ScriptedEnsemble:
+    """Looks inserted or not, step by step, as ``looks`` says (reset's image included)."""
+
+    def __init__(self, looks: list[bool]):
+        self.looks, self.calls = looks, 0
+        self.yes, self.no = constant_ensemble(3, 3), constant_ensemble(-3, -3)
+
+    def __getattr__(self, name):
+        return getattr(self.yes, name)
+
+    def predict(self, images):
+        looks = self.looks[min(self.calls, len(self.looks) - 1)]
+        self.calls += 1
+        return (self.yes if looks else self.no).predict(images)
+
+
+def _rewards(env: VisualRewardWrapper, steps: int) -> list[tuple[float, bool]]:
+    env.reset(seed=0)
+    out = []
+    for _ in range(steps):
+        _, r, terminated, _, _ = env.step(np.zeros(2, np.float32))
+        out.append((r, terminated))
+        if terminated:
+            break
+    return out
+
+
+def test_reward_held_for_hold_steps_before_it_is_paid():
+    # reset, then: yes, no, yes, yes, yes, ...
+    looks = [False, True, False, True, True, True, True]
+    env = VisualRewardWrapper(SquareSocketEnv(), ScriptedEnsemble(looks), hold_steps=3)
+    assert _rewards(env, 6) == [(0.0, False)] * 4 + [(1.0, True)]
+    # the paper's rule pays, and ends on, the first rewarded image
+    env = VisualRewardWrapper(SquareSocketEnv(), ScriptedEnsemble(looks))
+    assert _rewards(env, 6) == [(1.0, True)]
+    env = VisualRewardWrapper(
+        SquareSocketEnv(), ScriptedEnsemble(looks), hold_steps=2, terminate_on_success=False
+    )
+    assert _rewards(env, 6) == [(0.0, False)] * 3 + [(1.0, False)] * 3
+
+
+def test_hold_starts_again_with_each_episode():
+    env = VisualRewardWrapper(
+        SquareSocketEnv(), ScriptedEnsemble([True]), hold_steps=2, terminate_on_success=False
+    )
+    assert _rewards(env, 2) == [(0.0, False), (1.0, False)]
+    assert _rewards(env, 2) == [(0.0, False), (1.0, False)]  # the reset image does not count
+
+
+@pytest.mark.parametrize("hold", [0, -1, 1.5, True, "2"])
+def test_rejects_a_bad_hold(hold):
+    with pytest.raises(ValueError, match="hold_steps must be a whole number"):
+        VisualRewardWrapper(SquareSocketEnv(), constant_ensemble(0, 0), hold_steps=hold)

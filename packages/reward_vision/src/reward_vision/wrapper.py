@@ -5,7 +5,8 @@
 
 - observations ``Box(-inf, inf, (n + 8,), float32)`` = state ++ features of model 1 (index 0);
 - reward 1.0 only when both models give p > 0.88 (logit > 2), else 0.0 (the env's reward is
-  dropped: the agent learns from the visual reward only);
+  dropped: the agent learns from the visual reward only); with ``hold_steps=k`` only once
+  the images have looked rewarded k steps in a row (not in the paper: k=1, the default);
 - ``terminated`` also set on visual success when ``terminate_on_success`` (the paper's behaviour,
   default); ``truncated`` unchanged;
 - ``info`` exactly as the env returned it (ground truth for evaluation only). The last visual
@@ -20,6 +21,7 @@ sub-env with ``VisualRewardWrapper`` (``gym.make_vec(..., wrappers=[...])``) at 
 
 from __future__ import annotations
 
+from numbers import Integral
 from pathlib import Path
 from typing import Any
 
@@ -63,7 +65,13 @@ class VisualRewardWrapper(gym.Wrapper):
     says that the wrapped env ends episodes only on failure (the insertion envs made with
     ``terminate_on_success=False`` end them only on a safety stop): a step on which it does
     gets no reward, whatever the image looks like, so that an agent is never paid for the
-    state that stopped it."""
+    state that stopped it.
+
+    ``hold_steps`` (not in the paper, which pays the first rewarded image: 1) pays the reward
+    only once it has held that many steps in a row; the steps before it get 0 and do not end
+    the episode. On the clip, classifiers that reward the clip a step before its second prong
+    seats paid an agent for stopping there; a reward that must hold is paid after the prong
+    has seated, or not at all if the agent stops short."""
 
     def __init__(
         self,
@@ -73,8 +81,13 @@ class VisualRewardWrapper(gym.Wrapper):
         state_key: str = "state",
         image_key: str = "image",
         env_terminates_on_failure: bool = False,
+        hold_steps: int = 1,
     ) -> None:
         super().__init__(env)
+        if isinstance(hold_steps, bool) or not isinstance(hold_steps, Integral) or hold_steps < 1:
+            raise ValueError(f"hold_steps must be a whole number of steps >= 1, got {hold_steps!r}")
+        self.hold_steps = int(hold_steps)
+        self.held = 0  # steps in a row the image has looked rewarded
         self.env_terminates_on_failure = env_terminates_on_failure
         self.ensemble = _as_ensemble(model)
         self.state_key, self.image_key = state_key, image_key
@@ -92,12 +105,16 @@ class VisualRewardWrapper(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         out, _ = self._visual(obs)
+        self.held = 0
         return out, info
 
     def step(self, action):
         obs, _env_reward, terminated, truncated, info = self.env.step(action)
         out, reward = self._visual(obs)
         if terminated and self.env_terminates_on_failure:
+            reward = 0.0
+        self.held = self.held + 1 if reward > 0.0 else 0
+        if self.held < self.hold_steps:
             reward = 0.0
         if self.terminate_on_success and reward > 0.0:
             terminated = True
