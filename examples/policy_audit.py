@@ -26,6 +26,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from pipeline import held_reward
 
 import insertion_envs  # noqa: F401  (registers the envs)
 from reward_vision import RewardEnsemble
@@ -95,12 +96,8 @@ def held_reward_success(row: dict, hold: int) -> bool | None:
     """Had the reward been paid only once the ensemble had said "in" for ``hold`` steps in a
     row (and the episode ended there): was the clip seated at that step? None if no such run
     of steps came within the audited steps."""
-    run = 0
-    for rewarded, seated in zip(row["rewarded"], row["seated"], strict=True):
-        run = run + 1 if rewarded else 0
-        if run == hold:
-            return seated
-    return None
+    paid = np.flatnonzero(held_reward(np.asarray(row["rewarded"], np.float32), hold))
+    return bool(row["seated"][paid[0]]) if len(paid) else None
 
 
 def settled_success(row: dict, settle: int) -> bool | None:
