@@ -214,11 +214,13 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
         positive = bool(np.asarray(episode.infos["positive"])[0])
         state = np.asarray(episode.observations["state"], np.float32)
         if config.vision:
+            from reward_vision import held_rewards
+
             features, visual_reward = ensemble.features_and_reward(
                 np.asarray(episode.observations["image"])
             )
             observations = np.concatenate([state, features], axis=1)
-            rewards = held_reward(visual_reward[1:], config.reward_hold_steps)
+            rewards = held_rewards(visual_reward[1:], config.reward_hold_steps)
             ends = np.flatnonzero(rewards > 0)
         else:
             observations = state
@@ -243,17 +245,6 @@ def agent_demos(dataset, config: PipelineConfig, ensemble=None) -> list[edriad_a
             )
         )
     return episodes
-
-
-def held_reward(rewards: np.ndarray, hold_steps: int) -> np.ndarray:
-    """Per-step visual rewards as ``VisualRewardWrapper(hold_steps=...)`` pays them: each
-    only once the rewards have held ``hold_steps`` steps in a row."""
-    rewards = np.asarray(rewards, np.float32)
-    held, run = np.zeros_like(rewards), 0
-    for i, r in enumerate(rewards):
-        run = run + 1 if r > 0 else 0
-        held[i] = r if run >= hold_steps else 0.0
-    return held
 
 
 def agent_config(config: PipelineConfig) -> edriad_agent.EDRIADConfig:

@@ -26,10 +26,9 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from pipeline import held_reward
 
 import insertion_envs  # noqa: F401  (registers the envs)
-from reward_vision import RewardEnsemble
+from reward_vision import RewardEnsemble, held_rewards
 
 
 def policy_episodes(
@@ -96,7 +95,7 @@ def held_reward_success(row: dict, hold: int) -> bool | None:
     """Had the reward been paid only once the ensemble had said "in" for ``hold`` steps in a
     row (and the episode ended there): was the clip seated at that step? None if no such run
     of steps came within the audited steps."""
-    paid = np.flatnonzero(held_reward(np.asarray(row["rewarded"], np.float32), hold))
+    paid = np.flatnonzero(held_rewards(np.asarray(row["rewarded"], np.float32), hold))
     return bool(row["seated"][paid[0]]) if len(paid) else None
 
 

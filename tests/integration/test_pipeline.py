@@ -20,7 +20,6 @@ from pipeline import (  # noqa: E402
     RunPaths,
     agent_demos,
     demos_stage,
-    held_reward,
     make_env,
     reward_stage,
 )
@@ -28,6 +27,7 @@ from training_audit import RewardAudit  # noqa: E402
 
 import edriad_agent  # noqa: E402
 from edriad_agent.runtime import native_bfloat16  # noqa: E402
+from reward_vision import held_rewards  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -177,12 +177,6 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
     assert sum(d.positive for d in demos) == 3
 
 
-def test_held_reward_pays_only_runs_of_hold_steps():
-    rewards = np.array([1, 0, 1, 1, 0, 1, 1, 1, 1], np.float32)
-    np.testing.assert_array_equal(held_reward(rewards, 1), rewards)
-    np.testing.assert_array_equal(held_reward(rewards, 3), [0, 0, 0, 0, 0, 0, 0, 1, 1])
-
-
 def test_agent_demos_end_where_a_held_reward_is_first_paid(tiny_run):
     config = PipelineConfig(env_id="PegInsertFixed-v0", reward_hold_steps=2)
     dataset = demos_stage(RunPaths(tiny_run), config)
@@ -190,7 +184,7 @@ def test_agent_demos_end_where_a_held_reward_is_first_paid(tiny_run):
     assert make_env(config, ensemble).hold_steps == 2
     demos = agent_demos(dataset, config, ensemble)
     for episode, demo in zip(dataset.iterate_episodes(), demos, strict=True):
-        paid = held_reward(ensemble.reward(np.asarray(episode.observations["image"]))[1:], 2)
+        paid = held_rewards(ensemble.reward(np.asarray(episode.observations["image"]))[1:], 2)
         end = int(np.flatnonzero(paid)[0]) + 1 if paid.any() else len(episode.actions)
         assert len(demo.actions) == end
         np.testing.assert_array_equal(demo.rewards, paid[:end])

@@ -11,6 +11,7 @@ from .ensemble import (
     RewardEnsemble,
 )
 from .evaluation import evaluate, linear_probe
+from .hold import RewardHold, held_rewards
 from .losses import LossWeights, total_loss
 from .model import ArchitectureConfig, InsertionClassifier
 from .noise import colour_gamma, image_noise, luminance_gamma, pixel_noise
@@ -30,12 +31,14 @@ __all__ = [
     "ModelDirError",
     "Prediction",
     "RewardEnsemble",
+    "RewardHold",
     "TrainConfig",
     "TrainReport",
     "VisualRewardVectorWrapper",
     "VisualRewardWrapper",
     "colour_gamma",
     "evaluate",
+    "held_rewards",
     "image_noise",
     "linear_probe",
     "load_data",

@@ -21,7 +21,6 @@ sub-env with ``VisualRewardWrapper`` (``gym.make_vec(..., wrappers=[...])``) at 
 
 from __future__ import annotations
 
-from numbers import Integral
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from gymnasium import spaces
 from gymnasium.vector import VectorEnv, VectorWrapper
 
 from .ensemble import Prediction, RewardEnsemble
+from .hold import RewardHold
 
 
 def _as_ensemble(model: str | Path | RewardEnsemble) -> RewardEnsemble:
@@ -68,10 +68,8 @@ class VisualRewardWrapper(gym.Wrapper):
     state that stopped it.
 
     ``hold_steps`` (not in the paper, which pays the first rewarded image: 1) pays the reward
-    only once it has held that many steps in a row; the steps before it get 0 and do not end
-    the episode. On the clip, classifiers that reward the clip a step before its second prong
-    seats paid an agent for stopping there; a reward that must hold is paid after the prong
-    has seated, or not at all if the agent stops short."""
+    only once it has held that many steps in a row (``reward_vision.hold``); the steps before
+    it get 0 and do not end the episode."""
 
     def __init__(
         self,
@@ -84,10 +82,7 @@ class VisualRewardWrapper(gym.Wrapper):
         hold_steps: int = 1,
     ) -> None:
         super().__init__(env)
-        if isinstance(hold_steps, bool) or not isinstance(hold_steps, Integral) or hold_steps < 1:
-            raise ValueError(f"hold_steps must be a whole number of steps >= 1, got {hold_steps!r}")
-        self.hold_steps = int(hold_steps)
-        self.held = 0  # steps in a row the image has looked rewarded
+        self.hold = RewardHold(hold_steps)
         self.env_terminates_on_failure = env_terminates_on_failure
         self.ensemble = _as_ensemble(model)
         self.state_key, self.image_key = state_key, image_key
@@ -95,6 +90,10 @@ class VisualRewardWrapper(gym.Wrapper):
         state = _check_dict_space(env.observation_space, state_key, image_key, self.ensemble)
         self.observation_space = _output_space(state, self.ensemble.feature_dim)
         self.last_prediction: Prediction | None = None
+
+    @property
+    def hold_steps(self) -> int:
+        return self.hold.hold_steps
 
     def _visual(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, float]:
         pred = self.ensemble.predict(np.asarray(obs[self.image_key])[None])
@@ -105,7 +104,7 @@ class VisualRewardWrapper(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         out, _ = self._visual(obs)
-        self.held = 0
+        self.hold.reset()
         return out, info
 
     def step(self, action):
@@ -113,9 +112,7 @@ class VisualRewardWrapper(gym.Wrapper):
         out, reward = self._visual(obs)
         if terminated and self.env_terminates_on_failure:
             reward = 0.0
-        self.held = self.held + 1 if reward > 0.0 else 0
-        if self.held < self.hold_steps:
-            reward = 0.0
+        reward = self.hold(reward)
         if self.terminate_on_success and reward > 0.0:
             terminated = True
         return out, reward, terminated, truncated, info
