@@ -1,7 +1,7 @@
 """What the training episodes did, kept for audits: the wrist frames the visual reward paid for
 and how each episode ended (``episode_ends.csv``). Written by the pipeline's training env
-(``pipeline.make_env(..., audit_dir=...)``); read by ``training_blocks.py``, ``headline.py``,
-``critic_audit.py`` and ``reward_audit.py rescore``.
+(``pipeline.make_env(..., audit_dir=...)``); read by ``training_blocks.py``,
+``timeout_audit.py``, ``headline.py``, ``critic_audit.py`` and ``reward_audit.py rescore``.
 """
 
 from __future__ import annotations
