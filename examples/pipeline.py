@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -104,6 +105,12 @@ class RunPaths:
     @property
     def agent(self) -> Path:
         return self.root / "agent"
+
+    @property
+    def evaluation(self) -> Path:
+        """The greedy evaluation's episodes: ``final/`` and ``pretrained/``, each with its
+        ``episode_ends.csv`` and ``rewarded_frames/``."""
+        return self.root / "evaluation"
 
 
 def log(message: str) -> None:
@@ -283,12 +290,18 @@ def agent_stage(
 
 def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset) -> dict[str, Any]:
     """Greedy episodes of the final policy on fresh seeds, success by ground truth, beside the
-    demonstrator's insertion time and a pretrained-only policy (the start of interaction)."""
-    env = make_env(config, ensemble)
+    demonstrator's insertion time and a pretrained-only policy (the start of interaction).
+    How each episode ended is in ``paths.evaluation`` (``examples/timeout_audit.py`` reads it)."""
     seed = 10_000 + config.seed  # not a training seed
-    final = _rollouts(edriad_agent.load_policy(paths.agent, env), env, config.eval_episodes, seed)
-    pretrained_policy = edriad_agent.load_policy(paths.agent / PRETRAINED_NAME, env)
-    pretrained = _rollouts(pretrained_policy, env, config.eval_episodes, seed)
+    results = {}
+    for name, checkpoint in (("final", paths.agent), ("pretrained", paths.agent / PRETRAINED_NAME)):
+        # each episode's end recorded as in training (``episode_ends.csv``), afresh each time
+        shutil.rmtree(paths.evaluation / name, ignore_errors=True)
+        env = make_env(config, ensemble, audit_dir=paths.evaluation / name / "rewarded_frames")
+        policy = edriad_agent.load_policy(checkpoint, env)
+        results[name] = _rollouts(policy, env, config.eval_episodes, seed)
+        env.close()
+    final, pretrained = results["final"], results["pretrained"]
     positives = episode_labels(dataset)
     lengths = [  # steps to the insertion (positive demos hold the plug in afterwards)
         int(np.flatnonzero(np.asarray(ep.infos["inserted"]))[0])

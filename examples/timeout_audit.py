@@ -1,9 +1,11 @@
-"""Where the training episodes that ran out of time ended, block by block, as a Markdown table.
+"""Where the episodes that ran out of time ended, block by block, as a Markdown table.
 
     python examples/timeout_audit.py runs/experiments/clip_random/trials/edriad-seed0
+    python examples/timeout_audit.py <trial>/evaluation/final --block 10000   # greedy episodes
 
 Reads ``agent/episode_ends.csv`` (written by ``training_audit.RewardAudit``) of each run folder
-given and sorts the episodes that ended on the time limit by where the plug was then: above the
+given, or the ``episode_ends.csv`` of a folder or file given (the pipeline's evaluation writes
+one for the final and one for the pretrained policy's greedy episodes), and sorts the episodes that ended on the time limit by where the plug was then: above the
 socket (its tip more than ``--face-mm`` above the opening), on the face (within ``--face-mm``
 of it), part in (deeper, not seated) or seated (truly in, but the reward was never paid, or not
 held long enough). For those above and on the face it gives the median distance of the tip off

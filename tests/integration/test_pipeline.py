@@ -76,6 +76,12 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     assert sum(e["ended_by"] == "visual_reward" for e in ends) == rewarded
     reasons = {"visual_reward", "time_limit", "workspace", "orientation", "beside_socket"}
     assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
+    # ... as every greedy evaluation episode, of the final and the pretrained policy
+    for policy in ("final", "pretrained"):
+        with open(tiny_run / "evaluation" / policy / "episode_ends.csv", newline="") as f:
+            ends = list(csv.DictReader(f))
+        assert [e["episode"] for e in ends] == ["0", "1"]
+        assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
 
 
 def test_main_job_halves_the_papers_updates_per_step_in_float32():
