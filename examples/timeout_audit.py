@@ -5,13 +5,13 @@
 
 Reads ``agent/episode_ends.csv`` (written by ``training_audit.RewardAudit``) of each run folder
 given, or the ``episode_ends.csv`` of a folder or file given (the pipeline's evaluation writes
-one for the final and one for the pretrained policy's greedy episodes), and sorts the episodes that ended on the time limit by where the plug was then: above the
-socket (its tip more than ``--face-mm`` above the opening), on the face (within ``--face-mm``
-of it), part in (deeper, not seated) or seated (truly in, but the reward was never paid, or not
-held long enough). For those above and on the face it gives the median distance of the tip off
-the hole's axis: a policy that reaches the face far off the hole could not find it, one above
-it near the axis did not push. An episode counts in the block where it ended.
-"""
+one for the final and one for the pretrained policy's greedy episodes), and sorts the episodes
+that ended on the time limit by where the plug was then: above the socket (its tip more than
+``--face-mm`` above the opening), on the face (within ``--face-mm`` of it), part in (deeper, not
+seated) or seated (truly in, but the reward was never paid, or not held long enough). For those
+above and on the face it gives the median distance of the tip off the hole's axis: a policy that
+reaches the face far off the hole could not find it, one above it near the axis did not push. An
+episode counts in the block where it ended."""
 
 from __future__ import annotations
 

@@ -19,19 +19,22 @@ class RewardAudit(gym.Wrapper):
     false positives that the agent finds are then there to look at, and a plug rewarded short
     of the success depth is told from one beside the socket.
 
-    It also appends one row per finished episode to ``episode_ends.csv`` beside that folder:
-    how the episode ended (``visual_reward``, ``time_limit``, or the env's stop: ``success``
-    where the env itself ends on the ground truth, or a safety stop: ``workspace``,
-    ``orientation``, ``beside_socket``, ``unstable``), its steps, whether the plug was truly in
-    and how deep (mm), and where the plug tip ended (``x_mm``, ``y_mm``: off the hole's axis,
-    socket frame; +x is the wrist camera's side), so the safety stops and the misses of a run can
-    be told apart; for the clip also its prongs seated (``prongs``: left then right, ``10`` for
-    the left alone) and its roll about the housing's x axis (``roll``, rad; both empty for the
-    peg). With ``camera=None`` (the state-only agent, rewarded by the ground truth) only that
-    file is written."""
+    It also appends one row per finished episode to ``episode_ends.csv`` beside that folder: how
+    the episode ended (``visual_reward``, ``time_limit``, or the env's stop: ``success`` where
+    the env itself ends on the ground truth, or a safety stop: ``workspace``, ``orientation``,
+    ``beside_socket``, ``unstable``), its steps, whether the plug was truly in and how deep
+    (mm), and where the plug tip ended (``x_mm``, ``y_mm``: off the hole's axis, socket frame;
+    +x is the wrist camera's side), so the safety stops and the misses of a run can be told
+    apart; for the clip also its prongs seated (``prongs``: left then right, ``10`` for the left
+    alone), its roll about the housing's x axis and its yaw about the housing's z axis
+    (``roll``, ``yaw``, rad; all three empty for the peg); and the socket's pose that episode
+    (``pan``, ``tilt``, rad), so misses can be told by where the socket was. With
+    ``camera=None`` (the state-only agent, rewarded by the ground truth) only that file is
+    written."""
 
     FIELDS = (
-        "episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm", "prongs", "roll"
+        "episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm", "prongs", "roll",
+        "yaw", "pan", "tilt",
     )  # fmt: skip
 
     def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
@@ -49,8 +52,8 @@ class RewardAudit(gym.Wrapper):
         if self.ends_file.exists():
             with open(self.ends_file, newline="") as f:
                 rows = list(csv.reader(f))
-            # a file begun before the tip's place (or the clip's prongs) was recorded: those
-            # rows leave it empty
+            # a file begun before the tip's place (or the clip's prongs, its yaw, the socket's
+            # pose) was recorded: those rows leave it empty
             width = len(self.FIELDS)
             kept = [list(self.FIELDS)] + [
                 r + [""] * (width - len(r)) for r in rows[1:] if int(r[0]) < episodes
@@ -95,6 +98,8 @@ class RewardAudit(gym.Wrapper):
             "".join(str(int(p)) for p in info["prongs_seated"]) if "prongs_seated" in info else ""
         )
         roll = f"{env.roll():.3f}" if hasattr(env, "roll") else ""
+        yaw = f"{env.yaw():.3f}" if hasattr(env, "yaw") else ""
+        pan, tilt = env.socket_pose["pan"], env.socket_pose["tilt"]
         new = not self.ends_file.exists()
         with open(self.ends_file, "a", newline="") as f:
             writer = csv.writer(f)
@@ -102,7 +107,7 @@ class RewardAudit(gym.Wrapper):
                 writer.writerow(self.FIELDS)
             writer.writerow([
                 self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}",
-                f"{x:.1f}", f"{y:.1f}", prongs, roll,
+                f"{x:.1f}", f"{y:.1f}", prongs, roll, yaw, f"{pan:.4f}", f"{tilt:.4f}",
             ])  # fmt: skip
 
 

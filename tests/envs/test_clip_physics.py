@@ -27,9 +27,9 @@ CLIP_LEAD = 0.005
 ONE_PRONG_ROLL, ONE_PRONG_DEPTH = 0.15, 0.004
 
 
-def run_inserter(env_id, seed, **inserter_kwargs):
+def run_inserter(env_id, seed, socket_pose=None, **inserter_kwargs):
     env = gym.make(env_id, use_camera=False)
-    env.reset(seed=seed)
+    env.reset(seed=seed, options=None if socket_pose is None else {"socket_pose": socket_pose})
     inserter = PrivilegedInserter(env.unwrapped, insert_lead=CLIP_LEAD, **inserter_kwargs)
     history = []
     while True:
@@ -52,6 +52,22 @@ def test_privileged_controller_snaps_the_clip_in(env_id):
             assert peak > 0.03, (seed, side, peak)
             assert info[f"prong_{side}_flex"] < 0.5 * peak
             assert info[f"prong_{side}_depth"] > HOUSING.lip_thickness
+
+
+def test_yaw_is_the_clip_turned_against_the_housing():
+    env = gym.make("ClipInsertRandom-v0", use_camera=False).unwrapped
+    yaws = {}
+    for pan in (0.0, 0.1, -0.15):
+        env.reset(seed=0, options={"socket_pose": {"pan": pan, "tilt": 0.0}})
+        yaws[pan] = env.yaw()  # the arm starts in the same pose whatever the housing does
+    assert abs(yaws[0.0]) < 0.01
+    assert yaws[0.1] - yaws[0.0] == pytest.approx(-0.1, abs=2e-3)
+    assert yaws[-0.15] - yaws[0.0] == pytest.approx(0.15, abs=2e-3)
+    # seated, it is square to the holes whatever the pan
+    for pan in (0.15, -0.15):
+        pose = {"pan": pan, "tilt": 0.0}
+        _, info, _, seated = run_inserter("ClipInsertRandom-v0", seed=1, socket_pose=pose)
+        assert info["is_success"] and abs(seated.yaw()) < 0.05, (pan, seated.yaw())
 
 
 @pytest.mark.parametrize("env_id", VARIANTS)

@@ -143,17 +143,19 @@ def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
     assert [float(end["x_mm"]), float(end["y_mm"]), float(end["depth_mm"])] == pytest.approx(
         [tip[0], tip[1], -tip[2]], abs=0.051
     )
-    assert end["prongs"] == end["roll"] == ""  # the clip's alone
+    assert end["prongs"] == end["roll"] == end["yaw"] == ""  # the clip's alone
+    assert float(end["pan"]) == float(end["tilt"]) == 0.0  # the fixed socket
     assert not (tmp_path / "agent" / "rewarded_frames").exists()  # no camera, no frames
     env.close()
 
 
-def test_clip_episode_ends_record_its_prongs_and_roll(tmp_path):
+def test_clip_episode_ends_record_its_prongs_roll_and_yaw(tmp_path):
     env, end = _one_still_episode("ClipInsertFixed-v0", tmp_path)
     # held 5 cm above the housing: neither prong in, the clip upright to the joints' noise
     assert end["prongs"] == "00" and end["inserted"] == "0"
     assert float(end["roll"]) == pytest.approx(env.unwrapped.roll(), abs=5e-4)
-    assert abs(float(end["roll"])) < 0.05
+    assert float(end["yaw"]) == pytest.approx(env.unwrapped.yaw(), abs=5e-4)
+    assert abs(float(end["roll"])) < 0.05 and abs(float(end["yaw"])) < 0.05
     env.close()
 
 

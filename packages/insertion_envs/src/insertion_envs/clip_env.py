@@ -140,6 +140,14 @@ class ClipInsertEnv(InsertionEnv):
         )
         return float(np.arcsin(np.clip(lower, -1.0, 1.0)))
 
+    def yaw(self) -> float:
+        """The clip's yaw about the housing's z axis (rad; + turns it anticlockwise seen from
+        above the opening), from the prong tips' places across the holes (flexion bends a
+        prong along the prong line, not across it). The holes leave 0.7 mm either side of a
+        prong 14 mm off the axis: about 0.05 rad of yaw."""
+        along = PRONG_SIDES["left"] * (self.prong_tip("left") - self.prong_tip("right"))
+        return float(np.arctan2(-along[0], along[1]))
+
     def prong_flex(self, name: str) -> float:
         """Flexion of one prong (rad, positive = bent inwards, towards the other prong)."""
         # The prong on the housing's +y side sits on the flange's -y: inwards is +y there, a
