@@ -3,11 +3,17 @@ exploration noise (Gaussian, std as a fraction of the action half-range), on gro
 
     .venv/bin/python examples/evaluate_checkpoint.py runs/demo1/agent/pretrained.pt \\
         --models runs/demo1/reward_models --noise 0 0.1 0.3 --episodes 12
+
+``--ends-dir DIR`` records how each episode ended (``DIR/noise<std>/episode_ends.csv``, as the
+pipeline's training and evaluation do; ``timeout_audit.py`` and ``pose_audit.py`` read it).
+Greedy, with ``--episodes 50 --seed 10000`` (10000 + the trial's seed) and the run's
+``--hold``, it replays the pipeline's evaluation of a trial's final policy.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 
@@ -35,7 +41,7 @@ def success_rate(policy, env, episodes: int, noise: float, seed: int) -> float:
     return successes / episodes
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--models", type=Path, required=True, help="reward model folder")
@@ -43,14 +49,22 @@ def main() -> None:
     parser.add_argument("--noise", type=float, nargs="+", default=[0.0])
     parser.add_argument("--episodes", type=int, default=12)
     parser.add_argument("--seed", type=int, default=500)
-    args = parser.parse_args()
+    parser.add_argument("--hold", type=int, default=1, help="the run's reward_hold_steps")
+    parser.add_argument("--ends-dir", type=Path, help="record each episode's end here")
+    args = parser.parse_args(argv)
     from reward_vision import RewardEnsemble
 
-    env = make_env(PipelineConfig(env_id=args.env), RewardEnsemble.load(args.models))
-    policy = edriad_agent.load_policy(args.checkpoint, env)
+    config = PipelineConfig(env_id=args.env, reward_hold_steps=args.hold)
+    ensemble = RewardEnsemble.load(args.models)
     for noise in args.noise:
+        audit = None if args.ends_dir is None else args.ends_dir / f"noise{noise:g}"
+        if audit is not None:
+            shutil.rmtree(audit, ignore_errors=True)  # afresh, as the pipeline's evaluation
+        env = make_env(config, ensemble, audit_dir=None if audit is None else audit / "frames")
+        policy = edriad_agent.load_policy(args.checkpoint, env)
         rate = success_rate(policy, env, args.episodes, noise, args.seed)
         print(f"{args.checkpoint} noise {noise}: success {rate:.2f} over {args.episodes}")
+        env.close()
 
 
 if __name__ == "__main__":

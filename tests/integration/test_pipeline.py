@@ -84,6 +84,22 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
         assert {e["ended_by"] for e in ends} <= reasons | {"unstable"}
 
 
+def test_evaluate_checkpoint_records_each_episode_end(tiny_run, tmp_path, capsys):
+    import evaluate_checkpoint
+
+    args = [str(tiny_run / "agent" / "checkpoint.pt"), "--models", str(tiny_run / "reward_models"),
+            "--env", "PegInsertFixed-v0", "--episodes", "2", "--noise", "0", "0.1",
+            "--ends-dir", str(tmp_path)]  # fmt: skip
+    for _ in range(2):  # a second run writes afresh
+        evaluate_checkpoint.main(args)
+    assert capsys.readouterr().out.count("success") == 4
+    for noise in ("noise0", "noise0.1"):
+        with open(tmp_path / noise / "episode_ends.csv", newline="") as f:
+            ends = list(csv.DictReader(f))
+        assert [e["episode"] for e in ends] == ["0", "1"]
+        assert all(float(e["pan"]) == 0.0 for e in ends)  # the fixed socket
+
+
 def test_main_job_halves_the_papers_updates_per_step_in_float32():
     paper = edriad_agent.paper().updates_per_step
     assert peg_demo.default_updates_per_step("paper", "bfloat16") == paper == 40

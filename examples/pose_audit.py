@@ -1,0 +1,88 @@
+"""Which socket poses a policy fails on: its episodes by the socket's pan, as a Markdown table.
+
+    python examples/pose_audit.py <trial>/evaluation/final
+    python examples/pose_audit.py <trial>/agent --first-step 4000   # training, from step 4000
+
+Reads an ``episode_ends.csv`` (the pipeline's training in ``<trial>/agent``, its greedy
+evaluation in ``<trial>/evaluation/{final,pretrained}``, or ``evaluate_checkpoint.py
+--ends-dir``), written with the socket's ``pan`` (from bd81abc on), and groups the episodes by
+the pan's size (``--bins``, degrees). An episode succeeded if it ended with the plug in. For the
+failures it gives the median distance of the tip off the hole's axis and, for the clip, the
+mean size of its yaw against the housing (the holes leave about 0.05 rad), beside the
+successes' yaw: whether a policy fails where the housing is turned because it did not turn
+the clip with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from timeout_audit import ends_file, read_ends  # noqa: E402
+
+HEADER = (
+    "| socket pan (deg) | episodes | ended in | failed: median mm off the axis "
+    "| mean yaw at the end (rad): in / failed |\n|---|---|---|---|---|"
+)
+
+
+def pose_bins(rows: list[dict], bins: list[float], first_step: int = 0) -> list[dict]:
+    """One dict per bin of |pan| (degrees, edges ``bins``), over the episodes that ended
+    after ``first_step`` env steps."""
+    if rows and rows[0].get("pan") in (None, ""):
+        raise ValueError("episode_ends.csv has no socket pan (written before bd81abc)")
+    rows = [r for r in rows if r["env_steps"] > first_step]
+    out = []
+    for lo, hi in zip(bins[:-1], bins[1:], strict=True):
+        sel = [r for r in rows if lo <= abs(np.degrees(float(r["pan"]))) < hi]
+        ok = [r for r in sel if int(r["inserted"])]
+        failed = [r for r in sel if not int(r["inserted"])]
+
+        def yaw(rs: list[dict]) -> float | None:
+            known = [abs(float(r["yaw"])) for r in rs if r.get("yaw")]
+            return float(np.mean(known)) if known else None
+
+        off = [np.hypot(float(r["x_mm"]), float(r["y_mm"])) for r in failed]
+        out.append(
+            {"pan_deg": (lo, hi), "episodes": len(sel), "inserted": len(ok),
+             "failed_off_axis_mm": float(np.median(off)) if off else None,
+             "yaw_inserted": yaw(ok), "yaw_failed": yaw(failed)}
+        )  # fmt: skip
+    return out
+
+
+def markdown(rows: list[dict]) -> str:
+    def num(v: float | None, fmt: str) -> str:
+        return "-" if v is None else format(v, fmt)
+
+    lines = [HEADER]
+    for r in rows:
+        lo, hi = r["pan_deg"]
+        lines.append(
+            f"| {lo:g}-{hi:g} | {r['episodes']} | {r['inserted']} | "
+            f"{num(r['failed_off_axis_mm'], '.1f')} | "
+            f"{num(r['yaw_inserted'], '.3f')} / {num(r['yaw_failed'], '.3f')} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, nargs="+", help="folders or episode_ends.csv files")
+    parser.add_argument("--bins", type=float, nargs="+", default=[0, 2, 4, 6, 12],
+                        help="|pan| bin edges, degrees")  # fmt: skip
+    parser.add_argument("--first-step", type=int, default=0, help="episodes ending after it")
+    args = parser.parse_args(argv)
+    for run in args.runs:
+        path = ends_file(run)
+        print(f"\n{path}\n")
+        print(markdown(pose_bins(read_ends(path), args.bins, args.first_step)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,50 @@
+"""examples/pose_audit.py: a policy's episodes by the socket's pan, from episode_ends.csv."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+sys.path.insert(0, str(EXAMPLES))
+
+import pose_audit  # noqa: E402
+from timeout_audit import read_ends  # noqa: E402
+
+FIELDS = "episode,steps,ended_by,inserted,depth_mm,x_mm,y_mm,prongs,roll,yaw,pan,tilt"
+
+
+def _write(path: Path, rows: list[str], fields: str = FIELDS) -> Path:
+    path.write_text("\n".join([fields, *rows]) + "\n")
+    return path
+
+
+def test_episodes_grouped_by_the_size_of_the_pan(tmp_path):
+    csv = _write(
+        tmp_path / "episode_ends.csv",
+        [
+            "0,20,visual_reward,1,10.0,0.1,0.1,11,0.0,0.010,0.0100,0.0",  # 0.6 deg, in
+            "1,40,time_limit,0,0.0,3.0,4.0,00,0.0,-0.020,-0.0200,0.0",  # 1.1 deg, failed
+            "2,20,visual_reward,1,10.0,0.1,0.1,11,0.0,-0.030,-0.1500,0.0",  # 8.6 deg, in
+            "3,40,time_limit,0,0.0,0.0,6.0,00,0.0,0.100,-0.1800,0.0",  # 10.3 deg, failed
+            "4,40,time_limit,0,0.0,0.0,8.0,00,0.0,-0.120,0.1600,0.0",  # 9.2 deg, failed
+        ],
+    )
+    small, large = pose_audit.pose_bins(read_ends(csv), [0, 2, 12])
+    assert (small["episodes"], small["inserted"], small["failed_off_axis_mm"]) == (2, 1, 5.0)
+    assert (small["yaw_inserted"], small["yaw_failed"]) == pytest.approx((0.01, 0.02))
+    assert (large["episodes"], large["inserted"], large["failed_off_axis_mm"]) == (3, 1, 7.0)
+    assert (large["yaw_inserted"], large["yaw_failed"]) == pytest.approx((0.03, 0.11))
+    assert "| 2-12 | 3 | 1 | 7.0 | 0.030 / 0.110 |" in pose_audit.markdown([large])
+    # from a step on: the first two episodes (60 steps) left out
+    (later,) = pose_audit.pose_bins(read_ends(csv), [0, 12], first_step=60)
+    assert later["episodes"] == 3
+
+
+def test_a_file_without_the_pan_is_named(tmp_path):
+    before = FIELDS.removesuffix(",yaw,pan,tilt")
+    old = _write(tmp_path / "episode_ends.csv", ["0,40,time_limit,0,0.0,1.0,0.0,,"], before)
+    with pytest.raises(ValueError, match="no socket pan"):
+        pose_audit.pose_bins(read_ends(old), [0, 12])
