@@ -1,7 +1,10 @@
 """Where does a saved policy put the plug? Greedy rollouts, each summed up: how large its actions
 are, when the tip first reaches the socket's face height and how far from the hole's axis it is
 then, how deep it got, whether and when it was inserted (at any step, as training counts it),
-where the tip ended (and, for the clip, how many prongs were seated) and how the episode ended.
+where the tip ended (and, for the clip, how many prongs were seated) and how the episode ended;
+for the clip also its yaw against the housing at the face and at the end, beside the socket's
+pan (the holes leave about 0.05 rad of yaw: a clip that reaches the face turned further must
+turn there).
 
     python examples/landing_audit.py runs/experiments/peg_fixed_state/trials/edriad-seed0/agent \\
         --env PegInsertFixed-v0 --episodes 8
@@ -42,6 +45,8 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     rng = np.random.default_rng(seed)
     noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
+    clip = hasattr(base, "yaw")
+    yaw_at_face = None
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
         action = policy.agent_action(obs) + noise.sample(rng)
@@ -56,6 +61,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
             local = base.tip_in_socket_frame()
             landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
+            yaw_at_face = base.yaw() if clip else None
     end = 1000.0 * base.tip_in_socket_frame()
     seated = info.get("prongs_seated")
     return {
@@ -70,6 +76,9 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         # where the tip ended, socket frame (z: above the opening's plane)
         "end_mm": [round(float(v), 1) for v in end],
         "prongs_seated": None if seated is None else int(sum(seated)),
+        "pan": base.socket_pose["pan"],
+        "yaw_at_face": yaw_at_face,
+        "yaw_at_end": base.yaw() if clip else None,
     }
 
 
@@ -87,9 +96,14 @@ def summary(rows: list[dict]) -> str:
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| episode | steps | inserted | ended by | mean \\|a\\| | at the face by step "
-        "| off the axis there (mm) | deepest (mm) | ended at x, y, z (mm) | prongs seated |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| off the axis there (mm) | deepest (mm) | ended at x, y, z (mm) | prongs seated "
+        "| socket pan (rad) | yaw at the face / at the end (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def rad(v: float | None) -> str:
+        return "-" if v is None else f"{v:+.3f}"
+
     for i, r in enumerate(rows):
         face = "-" if r["at_face_step"] is None else str(r["at_face_step"])
         off = "-" if r["off_axis_mm"] is None else f"{r['off_axis_mm']:.1f}"
@@ -98,7 +112,7 @@ def markdown(rows: list[dict]) -> str:
             f"{r['mean_action']:.2f} | {face} | {off} | {r['deepest_mm']:.1f} | "
             "{:+.1f}, {:+.1f}, {:+.1f} | ".format(*r["end_mm"])
             + ("-" if r["prongs_seated"] is None else str(r["prongs_seated"]))
-            + " |"
+            + f" | {r['pan']:+.3f} | {rad(r['yaw_at_face'])} / {rad(r['yaw_at_end'])} |"
         )
     return "\n".join(lines)
 
@@ -110,6 +124,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--models", type=Path, help="reward models (the vision agent's)")
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--seed", type=int, default=20_000, help="first reset seed")
+    parser.add_argument("--hold", type=int, default=1, help="the run's reward_hold_steps")
     parser.add_argument(
         "--noise-std", type=float, default=0.0,
         help=f"exploration noise std, agent units (0: greedy; training: {INSERTION_NOISE_STD})",
@@ -122,7 +137,9 @@ def main(argv: list[str] | None = None) -> None:
         from reward_vision import RewardEnsemble
 
         ensemble = RewardEnsemble.load(args.models)
-    config = PipelineConfig(env_id=args.env, vision=ensemble is not None)
+    config = PipelineConfig(
+        env_id=args.env, vision=ensemble is not None, reward_hold_steps=args.hold
+    )
     env = make_env(config, ensemble)
     policy = edriad_agent.load_policy(args.checkpoint, env)
     acting = f"noise std {args.noise_std}" if args.noise_std > 0.0 else "greedy"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -40,6 +41,7 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
         else:
             assert 1 <= r["at_face_step"] <= r["steps"] and r["off_axis_mm"] >= 0.0
         assert len(r["end_mm"]) == 3 and r["prongs_seated"] is None  # the peg has no prongs
+        assert r["yaw_at_face"] is None and r["yaw_at_end"] is None and r["pan"] == 0.0
         assert -r["end_mm"][2] <= r["deepest_mm"] + 0.051  # end_mm is rounded to 0.1 mm
     # the same seed gives the same episode (a greedy policy, a seeded reset)
     assert landing_audit.rollout(policy, env, 5) == rows[0]
@@ -58,3 +60,11 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     with pytest.raises(FileNotFoundError):
         landing_audit.main([str(tmp_path / "nowhere")])
     env.close()
+    # the clip has the peg's spaces: the same policy, on a turned housing, reports its yaw
+    clip = make_env(dataclasses.replace(config, env_id="ClipInsertRandom-v0"))
+    r = landing_audit.rollout(edriad_agent.load_policy(paths.agent, clip), clip, seed=3)
+    assert r["pan"] == clip.unwrapped.socket_pose["pan"] != 0.0
+    assert r["yaw_at_end"] == clip.unwrapped.yaw() and r["prongs_seated"] is not None
+    assert (r["yaw_at_face"] is None) == (r["at_face_step"] is None)
+    assert "| " + f"{r['pan']:+.3f}" + " | " in landing_audit.markdown([r])
+    clip.close()
