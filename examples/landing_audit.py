@@ -86,11 +86,30 @@ def audit(policy, env, episodes: int, seed: int, noise_std: float = 0.0) -> list
     return [rollout(policy, env, seed + i, noise_std) for i in range(episodes)]
 
 
+def turn_per_pan(rows: list[dict], at: str) -> float | None:
+    """For the clip: how far the policy turned it per radian of the housing's pan, by the face
+    (``at="face"``) or the end (``"end"``), as the slope of a line fit over the episodes; 1
+    squares it to the holes, 0 leaves it as it started. The clip starts square to an unturned
+    housing, so its turn is its yaw against the housing plus the pan. None for the peg or with
+    fewer than 2 episodes that got there."""
+    known = [(r["pan"], r[f"yaw_at_{at}"]) for r in rows if r[f"yaw_at_{at}"] is not None]
+    if len(known) < 2 or len({pan for pan, _ in known}) < 2:
+        return None
+    pan, yaw = np.array(known).T
+    return float(np.polyfit(pan, yaw + pan, 1)[0])
+
+
 def summary(rows: list[dict]) -> str:
-    """How many inserted, and after how many steps on average."""
+    """How many inserted, and after how many steps on average; for the clip, its turn per
+    radian of pan by the face and by the end."""
     steps = [r["inserted_at_step"] for r in rows if r["inserted"]]
     mean = f", after {np.mean(steps):.1f} steps on average" if steps else ""
-    return f"inserted {len(steps)} of {len(rows)}{mean}"
+    text = f"inserted {len(steps)} of {len(rows)}{mean}"
+    face, end = turn_per_pan(rows, "face"), turn_per_pan(rows, "end")
+    if face is not None and end is not None:
+        turned = f"{face:.2f} of the housing's pan by the face, {end:.2f} by the end"
+        text += f"; the clip turned {turned}"
+    return text
 
 
 def markdown(rows: list[dict]) -> str:

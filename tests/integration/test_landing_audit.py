@@ -68,3 +68,20 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     assert (r["yaw_at_face"] is None) == (r["at_face_step"] is None)
     assert "| " + f"{r['pan']:+.3f}" + " | " in landing_audit.markdown([r])
     clip.close()
+
+
+def test_turn_per_pan_is_the_slope_of_the_clips_turn():
+    def row(pan, yaw_face, yaw_end):
+        return {"pan": pan, "yaw_at_face": yaw_face, "yaw_at_end": yaw_end,
+                "inserted": False, "inserted_at_step": None}  # fmt: skip
+
+    # half turned by the face (yaw = -pan / 2), square by the end (yaw 0)
+    rows = [row(pan, -pan / 2, 0.0) for pan in (-0.2, -0.05, 0.1, 0.18)] + [row(0.1, None, 0.0)]
+    assert landing_audit.turn_per_pan(rows, "face") == pytest.approx(0.5)
+    assert landing_audit.turn_per_pan(rows, "end") == pytest.approx(1.0)
+    assert "turned 0.50 of the housing's pan by the face, 1.00 by the end" in (
+        landing_audit.summary(rows)
+    )
+    peg = [{**r, "yaw_at_face": None, "yaw_at_end": None} for r in rows]
+    assert landing_audit.turn_per_pan(peg, "end") is None
+    assert "turned" not in landing_audit.summary(peg)
