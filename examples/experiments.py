@@ -244,6 +244,12 @@ EXPERIMENTS = {
                 "reward_hold_steps": 3,
                 "agent_overrides": {"critic_layer_norm": True},
             },
+            critic_layer_norm_reward2000_hold3_floor0_2={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_steps": 2000,
+                "reward_hold_steps": 3,
+                "agent_overrides": {"critic_layer_norm": True, "demo_weight_floor": 0.2},
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
@@ -252,7 +258,9 @@ EXPERIMENTS = {
         "one barb does not catch), and on classifiers trained 2000 steps instead of 1000 (on "
         "the ramped housing's demos those of 1000 steps rewarded the clip on the housing's face), "
         "and with the reward paid only once it has held 3 steps (not in the paper; the "
-        "classifiers reward the clip a step before its second prong seats).",
+        "classifiers reward the clip a step before its second prong seats), and with that a "
+        "floor of 0.2 under the demonstration losses' weight (not in the paper; the trained "
+        "policies turned the clip half as far as the demonstrations before they landed).",
     ),
     "visual_features": Experiment(
         insertion_trial,
