@@ -78,7 +78,8 @@ class Killed(Exception):
 
 
 def test_resume_matches_uninterrupted_run(tmp_path):
-    config = cfg(total_env_steps=150, checkpoint_every_episodes=2, pretrain_updates=20)
+    config = cfg(total_env_steps=150, checkpoint_every_episodes=2, pretrain_updates=20,
+                 policy_every_env_steps=50)  # fmt: skip
     demos = scripted_demos(3, 1)
     full = Trainer(make_env(), config, demos, tmp_path / "full")
     full.train()
@@ -99,6 +100,18 @@ def test_resume_matches_uninterrupted_run(tmp_path):
     rows_resumed = read_csv(tmp_path / "killed" / "metrics.csv")
     assert rows_full == rows_resumed
     assert list(rows_full[0]) == list(EPISODE_FIELDS)
+    # the policies along the way: one past every 50 steps, the same in both runs
+    names = sorted(p.name for p in (tmp_path / "full" / "policies").glob("*.pt"))
+    assert len(names) == 3 and names[-1] == "policy_000150.pt"
+    assert names == sorted(p.name for p in (tmp_path / "killed" / "policies").glob("*.pt"))
+    for name in names:
+        a = load_checkpoint(tmp_path / "full" / "policies" / name)["learner"]["actor"]
+        b = load_checkpoint(tmp_path / "killed" / "policies" / name)["learner"]["actor"]
+        for k in a:
+            torch.testing.assert_close(a[k], b[k], atol=0, rtol=0)
+    last = load_policy(tmp_path / "full" / "policies" / names[-1], make_env())
+    obs = make_env().reset(seed=3)[0]
+    np.testing.assert_array_equal(last(obs), load_policy(tmp_path / "full", make_env())(obs))
 
 
 def test_restart_after_a_kill_before_the_first_checkpoint(tmp_path):

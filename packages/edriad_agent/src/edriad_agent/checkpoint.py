@@ -18,6 +18,8 @@ from edriad_agent.config import EDRIADConfig
 
 FORMAT_VERSION = 1
 CHECKPOINT_NAME = "checkpoint.pt"
+#: Where a run keeps its policies along the way (``policy_<env steps>.pt``; ``Trainer``).
+POLICY_DIR = "policies"
 
 
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:

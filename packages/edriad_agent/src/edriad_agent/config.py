@@ -28,6 +28,7 @@ RESUMABLE_FIELDS = frozenset(
     {
         "total_env_steps",
         "checkpoint_every_episodes",
+        "policy_every_env_steps",
         "tensorboard",
         "progress_bar",
         "torch_threads",
@@ -176,6 +177,10 @@ class EDRIADConfig:
     buffers are reused from the heap instead of being mapped and page-faulted on every update."""
     checkpoint_every_episodes: int = 10
     """Write a checkpoint every this many episodes (and at the end); 0 = only at the end."""
+    policy_every_env_steps: int = 1000
+    """Also save the greedy policy alone (``policies/policy_<env steps>.pt``, the actor and the
+    normaliser, which ``load_policy`` reads) at the first episode end past every this many env
+    steps, so that the policy can be audited along the run; 0 = never."""
     tensorboard: bool = True
     """Also log to TensorBoard (CSV is always written)."""
     progress_bar: bool = True

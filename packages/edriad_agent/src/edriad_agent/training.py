@@ -8,7 +8,8 @@
         (or S reaches total_env_steps), storing every 1-step transition (S += 1 per step)
         learn: ``updates_per_step`` (40) updates per step of the episode, after it ended;
         targets copied every ``target_update_period`` (10) updates
-        log metrics; checkpoint every ``checkpoint_every_episodes`` episodes
+        log metrics; checkpoint every ``checkpoint_every_episodes`` episodes; the greedy policy
+        alone every ``policy_every_env_steps`` (1000) env steps (``policies/``)
 
 Gymnasium semantics: ``terminated`` ends the return (no bootstrap); ``truncated`` (e.g. a
 TimeLimit) ends the episode but the TD target still bootstraps from the next observation, unless
@@ -35,6 +36,7 @@ from tqdm.auto import tqdm
 from edriad_agent.actor import ExplorationNoise, Policy, check_obs
 from edriad_agent.checkpoint import (
     CHECKPOINT_NAME,
+    POLICY_DIR,
     check_compatible,
     load_checkpoint,
     save_checkpoint,
@@ -212,6 +214,23 @@ class Trainer:
             return None
         return save_checkpoint(self.out_dir / CHECKPOINT_NAME, self.state_dict())
 
+    def save_policy(self) -> Path | None:
+        """The greedy policy alone, as ``policies/policy_<env steps>.pt`` (a checkpoint that
+        ``load_policy`` reads, without the critics, optimisers and replay: ~1 MB)."""
+        if self.out_dir is None:
+            return None
+        state = {
+            "config": self.config.to_dict(),
+            "env_id": getattr(self.env.spec, "id", None) if self.env.spec else None,
+            "obs_dim": self.obs_dim,
+            "act_dim": self.act_dim,
+            "normalizer": self.normalizer.state_dict(),
+            "learner": {"actor": self.learner.actor.state_dict()},
+            "env_steps": self.env_steps,
+        }
+        name = f"policy_{self.env_steps:06d}.pt"
+        return save_checkpoint(self.out_dir / POLICY_DIR / name, state)
+
     # -- the algorithm ---------------------------------------------------------------------------
     def _learn(self, num_updates: int) -> np.ndarray:
         """``num_updates`` learning updates at the current S; returns the mean metric vector."""
@@ -320,6 +339,9 @@ class Trainer:
                 every = c.checkpoint_every_episodes
                 if every > 0 and self.episodes % every == 0:
                     self.save()
+                steps = c.policy_every_env_steps
+                if steps > 0 and self.env_steps // steps > before // steps:
+                    self.save_policy()
                 if on_episode_end is not None:
                     on_episode_end(self, row)
             path = self.save()
