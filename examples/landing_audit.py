@@ -46,7 +46,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
     clip = hasattr(base, "yaw")
-    yaw_at_face = None
+    yaw_at_face, yaws = None, []
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
         action = policy.agent_action(obs) + noise.sample(rng)
@@ -56,6 +56,8 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         steps += 1
         done = terminated or truncated
         deepest = max(deepest, float(info["insertion_depth"]))
+        if clip:
+            yaws.append(base.yaw())
         if inserted_at is None and info["is_success"]:
             inserted_at = steps
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
@@ -79,6 +81,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         "pan": base.socket_pose["pan"],
         "yaw_at_face": yaw_at_face,
         "yaw_at_end": base.yaw() if clip else None,
+        "yaw_by_step": yaws,  # the clip's, after each step; empty for the peg
     }
 
 
@@ -99,6 +102,18 @@ def turn_per_pan(rows: list[dict], at: str) -> float | None:
     return float(np.polyfit(pan, yaw + pan, 1)[0])
 
 
+def turn_profile(rows: list[dict], min_pan: float = 0.1, steps: int = 12) -> list[float]:
+    """For the clip: the mean turn per radian of pan after each of the first ``steps`` steps,
+    over the episodes whose housing is panned at least ``min_pan`` (rad) and that lasted that
+    long: when a policy stops turning."""
+    runs = [
+        (np.asarray(r["yaw_by_step"][:steps]) + r["pan"]) / r["pan"]
+        for r in rows
+        if abs(r["pan"]) >= min_pan and len(r["yaw_by_step"]) >= steps
+    ]
+    return [float(v) for v in np.mean(runs, axis=0)] if runs else []
+
+
 def summary(rows: list[dict]) -> str:
     """How many inserted, and after how many steps on average; for the clip, its turn per
     radian of pan by the face and by the end."""
@@ -109,6 +124,11 @@ def summary(rows: list[dict]) -> str:
     if face is not None and end is not None:
         turned = f"{face:.2f} of the housing's pan by the face, {end:.2f} by the end"
         text += f"; the clip turned {turned}"
+    profile = turn_profile(rows)
+    if profile:
+        text += "\nturn per radian of pan after steps 1-12 (|pan| >= 0.1): " + " ".join(
+            f"{v:.2f}" for v in profile
+        )
     return text
 
 

@@ -66,13 +66,14 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     assert r["pan"] == clip.unwrapped.socket_pose["pan"] != 0.0
     assert r["yaw_at_end"] == clip.unwrapped.yaw() and r["prongs_seated"] is not None
     assert (r["yaw_at_face"] is None) == (r["at_face_step"] is None)
+    assert len(r["yaw_by_step"]) == r["steps"] and r["yaw_by_step"][-1] == r["yaw_at_end"]
     assert "| " + f"{r['pan']:+.3f}" + " | " in landing_audit.markdown([r])
     clip.close()
 
 
 def test_turn_per_pan_is_the_slope_of_the_clips_turn():
     def row(pan, yaw_face, yaw_end):
-        return {"pan": pan, "yaw_at_face": yaw_face, "yaw_at_end": yaw_end,
+        return {"pan": pan, "yaw_at_face": yaw_face, "yaw_at_end": yaw_end, "yaw_by_step": [],
                 "inserted": False, "inserted_at_step": None}  # fmt: skip
 
     # half turned by the face (yaw = -pan / 2), square by the end (yaw 0)
@@ -82,6 +83,14 @@ def test_turn_per_pan_is_the_slope_of_the_clips_turn():
     assert "turned 0.50 of the housing's pan by the face, 1.00 by the end" in (
         landing_audit.summary(rows)
     )
+    assert "after steps" not in landing_audit.summary(rows)  # no steps recorded
+    # turning 0.1 of the pan a step for 5 steps, then stopping; a small pan is left out
+    steps = [{**row(pan, None, None), "yaw_by_step": [-pan + pan * min(t, 5) / 10
+                                                      for t in range(1, 13)]}
+             for pan in (0.15, -0.2, 0.05)]  # fmt: skip
+    profile = landing_audit.turn_profile(steps)
+    assert profile == pytest.approx([0.1, 0.2, 0.3, 0.4] + [0.5] * 8)
+    assert landing_audit.turn_profile(steps, min_pan=0.3) == []
     peg = [{**r, "yaw_at_face": None, "yaw_at_end": None} for r in rows]
     assert landing_audit.turn_per_pan(peg, "end") is None
     assert "turned" not in landing_audit.summary(peg)
