@@ -190,13 +190,19 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self._env_rng = state["env_rng"]
 
-    def state_dict(self) -> dict[str, Any]:
+    def _policy_header(self) -> dict[str, Any]:
+        """What ``load_policy`` needs beside the actor: the config, the spaces, the normaliser."""
         return {
             "config": self.config.to_dict(),
             "env_id": getattr(self.env.spec, "id", None) if self.env.spec else None,
             "obs_dim": self.obs_dim,
             "act_dim": self.act_dim,
             "normalizer": self.normalizer.state_dict(),
+        }
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            **self._policy_header(),
             "learner": self.learner.state_dict(),
             "replay": self.replay.state_dict(),
             "num_demo_transitions": self.num_demo_transitions,
@@ -220,11 +226,7 @@ class Trainer:
         if self.out_dir is None:
             return None
         state = {
-            "config": self.config.to_dict(),
-            "env_id": getattr(self.env.spec, "id", None) if self.env.spec else None,
-            "obs_dim": self.obs_dim,
-            "act_dim": self.act_dim,
-            "normalizer": self.normalizer.state_dict(),
+            **self._policy_header(),
             "learner": {"actor": self.learner.actor.state_dict()},
             "env_steps": self.env_steps,
         }
