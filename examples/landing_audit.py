@@ -46,7 +46,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
     clip = hasattr(base, "yaw")
-    yaw_at_face, yaws = None, []
+    yaws = []  # the clip's, after each step
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
         action = policy.agent_action(obs) + noise.sample(rng)
@@ -63,7 +63,6 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
             local = base.tip_in_socket_frame()
             landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
-            yaw_at_face = base.yaw() if clip else None
     end = 1000.0 * base.tip_in_socket_frame()
     seated = info.get("prongs_seated")
     return {
@@ -79,9 +78,9 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
         "end_mm": [round(float(v), 1) for v in end],
         "prongs_seated": None if seated is None else int(sum(seated)),
         "pan": base.socket_pose["pan"],
-        "yaw_at_face": yaw_at_face,
-        "yaw_at_end": base.yaw() if clip else None,
-        "yaw_by_step": yaws,  # the clip's, after each step; empty for the peg
+        "yaw_at_face": yaws[landed - 1] if clip and landed is not None else None,
+        "yaw_at_end": yaws[-1] if clip else None,
+        "yaw_by_step": yaws,  # empty for the peg
     }
 
 

@@ -31,6 +31,12 @@ HEADER = (
 )
 
 
+def _mean_yaw(rows: list[dict]) -> float | None:
+    """Mean |yaw| at the end over the rows that recorded one (the clip's), else None."""
+    known = [abs(float(r["yaw"])) for r in rows if r.get("yaw")]
+    return float(np.mean(known)) if known else None
+
+
 def pose_bins(rows: list[dict], bins: list[float], first_step: int = 0) -> list[dict]:
     """One dict per bin of |pan| (degrees, edges ``bins``), over the episodes that ended
     after ``first_step`` env steps."""
@@ -42,16 +48,11 @@ def pose_bins(rows: list[dict], bins: list[float], first_step: int = 0) -> list[
         sel = [r for r in rows if lo <= abs(np.degrees(float(r["pan"]))) < hi]
         ok = [r for r in sel if int(r["inserted"])]
         failed = [r for r in sel if not int(r["inserted"])]
-
-        def yaw(rs: list[dict]) -> float | None:
-            known = [abs(float(r["yaw"])) for r in rs if r.get("yaw")]
-            return float(np.mean(known)) if known else None
-
         off = [np.hypot(float(r["x_mm"]), float(r["y_mm"])) for r in failed]
         out.append(
             {"pan_deg": (lo, hi), "episodes": len(sel), "inserted": len(ok),
              "failed_off_axis_mm": float(np.median(off)) if off else None,
-             "yaw_inserted": yaw(ok), "yaw_failed": yaw(failed)}
+             "yaw_inserted": _mean_yaw(ok), "yaw_failed": _mean_yaw(failed)}
         )  # fmt: skip
     return out
 

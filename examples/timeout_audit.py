@@ -17,9 +17,14 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from training_audit import run_file  # noqa: E402
 
 HEADER = (
     "| env steps | episodes | timed out | above | on the face | part in | seated, not paid "
@@ -29,10 +34,7 @@ PLACES = ("above", "face", "part_in", "seated")
 
 
 def ends_file(path: Path) -> Path:
-    for candidate in (path, path / "episode_ends.csv", path / "agent" / "episode_ends.csv"):
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(f"no episode_ends.csv at {path} (nor in it, nor in its agent/)")
+    return run_file(path, "episode_ends.csv")
 
 
 def read_ends(path: Path) -> list[dict]:

@@ -12,6 +12,16 @@ from pathlib import Path
 import gymnasium as gym
 
 
+def run_file(path: Path, name: str) -> Path:
+    """A run's ``name`` (``metrics.csv``, ``episode_ends.csv``): ``path`` itself, or in it, or
+    in its ``agent/``."""
+    path = Path(path)
+    for candidate in (path, path / name, path / "agent" / name):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"no {name} at {path} (nor in it, nor in its agent/)")
+
+
 class RewardAudit(gym.Wrapper):
     """Saves the wrist image of every visually rewarded step, named by the ground truth and the
     true insertion depth (``ep0012_step017_inserted_16.2mm.png`` or

@@ -27,6 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pipeline import read_metrics  # noqa: E402
+from training_audit import run_file  # noqa: E402
 
 HEADER = (
     "| env steps | episodes | inserted | rewarded | of those inserted | safety stops "
@@ -35,10 +36,7 @@ HEADER = (
 
 
 def metrics_file(path: Path) -> Path:
-    for candidate in (path, path / "metrics.csv", path / "agent" / "metrics.csv"):
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(f"no metrics.csv at {path} (nor in it, nor in its agent/)")
+    return run_file(path, "metrics.csv")
 
 
 def read_ends(metrics_path: Path, episodes: int) -> list[str] | None:
