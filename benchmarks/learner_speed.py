@@ -1,16 +1,15 @@
 """Milliseconds per EDRIAD learning update at the paper's config, beside a plain reference.
 
 Paper config: batch 256, actor 600-400-7, critic 800-600-60-60 (+ heads), 32-d observations, all
-losses on (S = 1000: actor-critic ramp 1, demo weight exp(-2)). The reference below is the update
-written plainly: separate critic passes for L_critic and L_AC, ``autograd.grad`` per network,
-per-parameter Adam. Both start from identical weights and see identical batches; the final
-gradients, losses and final parameters must agree within float tolerance (see the end of
-``main``). Timing interleaves
-blocks of the two and reports medians (the machine may be shared), beside blocks of the
-bfloat16 mode and of the LayerNorm critic (float32 and bfloat16; not in the paper, the critic
-of the headline runs). Beside them, the floor this CPU sets: the update's own matrix products
-(recorded from one update, 29 at the paper's config), replayed alone on contiguous float32
-operands (``products_alone_ms``).
+losses on (S = 1000: actor-critic ramp 1, demo weight exp(-2)). The reference
+(``edriad_agent.reference``) is the update written plainly: separate critic passes for L_critic
+and L_AC, ``autograd.grad`` per network, per-parameter Adam. Both start from identical weights
+and see identical batches; the final gradients, losses and final parameters must agree within
+float tolerance (see the end of ``main``). Timing interleaves blocks of the two and reports
+medians (the machine may be shared), beside blocks of the bfloat16 mode and of the LayerNorm
+critic (float32 and bfloat16; not in the paper, the critic of the headline runs). Beside them,
+the floor this CPU sets: the update's own matrix products (recorded from one update, 29 at the
+paper's config), replayed alone on contiguous float32 operands (``products_alone_ms``).
 Writes benchmarks/results/learner_speed.json.
 
     .venv/bin/python benchmarks/learner_speed.py [--blocks 15] [--per-block 10]
@@ -19,9 +18,7 @@ Writes benchmarks/results/learner_speed.json.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
-import math
 import os
 import platform
 import statistics
@@ -30,75 +27,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from edriad_agent import Learner, ReplayBuffer, paper
+from edriad_agent.reference import ReferenceLearner
 from edriad_agent.runtime import native_bfloat16, set_torch_threads
 
 OBS_DIM, ACT_DIM, ENV_STEPS = 32, 7, 1000
 RESULT = Path(__file__).resolve().parent / "results" / "learner_speed.json"
-
-
-class ReferenceLearner:
-    """The plain update: one step of L_critic and L_actor, written without any fusion."""
-
-    def __init__(self, learner: Learner):
-        c = self.config = learner.config
-        self.actor = copy.deepcopy(learner.actor)
-        self.critic = copy.deepcopy(learner.critic)
-        self.target_actor = copy.deepcopy(learner.target_actor)
-        self.target_critic = copy.deepcopy(learner.target_critic)
-        betas = (c.adam_beta1, c.adam_beta2)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), c.actor_lr, betas, foreach=False)
-        self.critic_opt = torch.optim.Adam(
-            self.critic.parameters(), c.critic_lr, betas, foreach=False
-        )
-        self.atoms = learner.atoms.clone()
-        self.offset, self.inv_scale = learner.obs_offset.clone(), learner.obs_inv_scale.clone()
-        self.num_updates = 0
-
-    def gradients(self, b, env_steps: int):
-        """(critic gradients, actor gradients, losses) of one update, without stepping."""
-        c = self.config
-        w_e = math.exp(-env_steps / c.lambda_e)
-        w_ac = min((env_steps / c.lambda_ac) ** 2, 1.0)
-        obs = (b.obs - self.offset) * self.inv_scale
-        next_obs = (b.next_obs - self.offset) * self.inv_scale
-        with torch.no_grad():
-            p = F.softmax(self.target_critic(next_obs, self.target_actor(next_obs)).value, -1)
-            tz = b.reward[:, None] + c.discount * (1 - b.terminated[:, None]) * self.atoms
-            tz = tz.clamp(c.v_min, c.v_max)
-            dz = (c.v_max - c.v_min) / (c.num_atoms - 1)
-            hat = (1 - (tz[:, None, :] - self.atoms[None, :, None]).abs() / dz).clamp(min=0)
-            target = (hat * p[:, None, :]).sum(-1)
-        out = self.critic(obs, b.action)
-        log_p = F.log_softmax(out.value, -1)
-        td = (torch.xlogy(target, target) - target * log_p).sum(-1).mean()
-        ce = F.binary_cross_entropy_with_logits(out.class_logit, b.positive, reduction="none")
-        cls = c.lambda_c * (b.expert * ce).mean()
-        prog = c.lambda_p * (b.positive * (out.progress - b.progress) ** 2).mean()
-        critic_loss = td + w_e * (cls + prog)
-        pi = self.actor(obs)
-        q = F.softmax(self.critic(obs, pi).value, -1) @ self.atoms
-        bc = c.lambda_bc * (b.expert * b.positive * ((pi - b.action) ** 2).sum(-1)).mean()
-        actor_loss = w_ac * (-q.mean()) + w_e * bc
-        critic_grads = torch.autograd.grad(critic_loss, list(self.critic.parameters()))
-        actor_grads = torch.autograd.grad(actor_loss, list(self.actor.parameters()))
-        return critic_grads, actor_grads, (critic_loss.detach(), actor_loss.detach())
-
-    def update(self, b, env_steps: int) -> None:
-        critic_grads, actor_grads, _ = self.gradients(b, env_steps)
-        for prm, g in zip(self.critic.parameters(), critic_grads, strict=True):
-            prm.grad = g
-        for prm, g in zip(self.actor.parameters(), actor_grads, strict=True):
-            prm.grad = g
-        self.critic_opt.step()
-        self.actor_opt.step()
-        self.num_updates += 1
-        if self.num_updates % self.config.target_update_period == 0:
-            self.target_actor.load_state_dict(self.actor.state_dict())
-            self.target_critic.load_state_dict(self.critic.state_dict())
 
 
 def make_replay(n: int = 20_000, seed: int = 0) -> ReplayBuffer:

@@ -9,8 +9,7 @@ import torch
 from edriad_agent import Learner, ReplayBuffer, fast
 from edriad_agent.losses import bc_loss, classification_loss, progress_loss
 from edriad_agent.networks import Critic
-
-from .reference import NaiveLearner
+from edriad_agent.reference import ReferenceLearner
 
 OBS, ACT = 5, 3
 
@@ -115,7 +114,7 @@ def test_critic_receives_head_losses_and_no_actor_critic_gradient():
 @pytest.mark.parametrize("env_steps", [0, 300, 5000])
 def test_update_matches_plain_reference(env_steps):
     learner = make_learner()
-    naive = NaiveLearner(learner)
+    naive = ReferenceLearner(learner)
     rb, rng = make_replay(), np.random.default_rng(3)
     for _ in range(12):  # crosses a target copy (period 10)
         batch = rb.sample(64, rng)
@@ -267,7 +266,7 @@ def test_bfloat16_target_copy_follows_the_targets():
 
 def test_update_survives_callers_zero_grad_set_to_none():
     learner = make_learner()
-    naive = NaiveLearner(learner)
+    naive = ReferenceLearner(learner)
     rb, rng = make_replay(), np.random.default_rng(9)
     for _ in range(3):
         learner.actor.zero_grad(set_to_none=True)

@@ -1,5 +1,10 @@
-"""A plain, unfused EDRIAD update (separate passes, autograd.grad per network, plain Adam):
-the reference the package's fused update is checked against."""
+"""The EDRIAD update written plainly: separate critic passes for L_critic and L_AC,
+``autograd.grad`` per network, per-parameter Adam, no fusion and no precision modes.
+
+It is the oracle the package's own update (``Learner``, ``fused.py``) is checked against, by the
+tests and by ``benchmarks/learner_speed.py``; it covers the paper's agent (distributional critic,
+all losses on), not the variants beyond the paper.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +14,12 @@ import math
 import torch
 import torch.nn.functional as F
 
-from edriad_agent import Learner
+from edriad_agent.learning import Learner
 
 
-class NaiveLearner:
+class ReferenceLearner:
+    """The plain update: one step of L_critic and L_actor, written without any fusion."""
+
     def __init__(self, learner: Learner):
         c = self.config = learner.config
         self.actor = copy.deepcopy(learner.actor)
@@ -28,15 +35,15 @@ class NaiveLearner:
         self.offset, self.inv_scale = learner.obs_offset.clone(), learner.obs_inv_scale.clone()
         self.num_updates = 0
 
-    def update(self, b, env_steps: int) -> None:
+    def gradients(self, b, env_steps: int):
+        """(critic gradients, actor gradients, losses) of one update, without stepping."""
         c = self.config
         w_e = math.exp(-env_steps / c.lambda_e)
         w_ac = min((env_steps / c.lambda_ac) ** 2, 1.0)
         obs = (b.obs - self.offset) * self.inv_scale
         next_obs = (b.next_obs - self.offset) * self.inv_scale
         with torch.no_grad():
-            next_value = self.target_critic(next_obs, self.target_actor(next_obs)).value
-            p = F.softmax(next_value, -1)
+            p = F.softmax(self.target_critic(next_obs, self.target_actor(next_obs)).value, -1)
             tz = b.reward[:, None] + c.discount * (1 - b.terminated[:, None]) * self.atoms
             tz = tz.clamp(c.v_min, c.v_max)
             dz = (c.v_max - c.v_min) / (c.num_atoms - 1)
@@ -55,6 +62,10 @@ class NaiveLearner:
         actor_loss = w_ac * (-q.mean()) + w_e * bc
         critic_grads = torch.autograd.grad(critic_loss, list(self.critic.parameters()))
         actor_grads = torch.autograd.grad(actor_loss, list(self.actor.parameters()))
+        return critic_grads, actor_grads, (critic_loss.detach(), actor_loss.detach())
+
+    def update(self, b, env_steps: int) -> None:
+        critic_grads, actor_grads, _ = self.gradients(b, env_steps)
         for prm, g in zip(self.critic.parameters(), critic_grads, strict=True):
             prm.grad = g
         for prm, g in zip(self.actor.parameters(), actor_grads, strict=True):
@@ -62,6 +73,6 @@ class NaiveLearner:
         self.critic_opt.step()
         self.actor_opt.step()
         self.num_updates += 1
-        if self.num_updates % c.target_update_period == 0:
+        if self.num_updates % self.config.target_update_period == 0:
             self.target_actor.load_state_dict(self.actor.state_dict())
             self.target_critic.load_state_dict(self.critic.state_dict())
