@@ -16,7 +16,10 @@ a safety stop) is told from one that comes down slowly and rests on the rim (a m
 off, ended by the time limit) or inserts. Without ``--models`` the policy is the state-only
 agent's; with them, the agent that also sees the classifiers' features. ``--noise-std`` adds
 training's Gaussian exploration noise (in the agent's [-1, 1] action units, seeded), to tell
-what the noise costs a policy from what it cannot do greedily.
+what the noise costs a policy from what it cannot do greedily. ``--square-wrist`` (the clip) is
+a counterfactual: the wrist joint's command is taken from the policy and given to a privileged
+controller that turns the clip square to the housing, so that what the policy's misses would be
+if it turned the clip right can be told from what else goes wrong.
 """
 
 from __future__ import annotations
@@ -35,23 +38,38 @@ import edriad_agent  # noqa: E402
 
 #: Depth (m, positive into the bore) from which the tip counts as at the face's height.
 FACE_DEPTH = -0.001
+#: The wrist (the arm's last joint): turning it by q turns the clip about the housing's z axis
+#: by about -q (-0.9 q on a tilted housing).
+WRIST_JOINT = 6
 
 
-def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
+def squaring_wrist_velocity(yaw: float, dt: float, bound: float) -> float:
+    """The wrist velocity (rad/s) that would turn the clip square to the housing within one step
+    of ``dt`` seconds, within the action's ``bound``."""
+    return float(np.clip(yaw / dt, -bound, bound))
+
+
+def rollout(policy, env, seed: int, noise_std: float = 0.0, square_wrist: bool = False) -> dict:
     """One episode, greedy or with Gaussian noise of ``noise_std`` (agent units, drawn from
-    ``seed``), summed up (distances in mm)."""
+    ``seed``), summed up (distances in mm); with ``square_wrist`` (the clip only) the wrist is
+    turned by :func:`squaring_wrist_velocity` instead of by the policy."""
     base = env.unwrapped
+    clip = hasattr(base, "yaw")
+    if square_wrist and not clip:
+        raise ValueError("square_wrist needs the clip (an env with a yaw())")
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
-    clip = hasattr(base, "yaw")
+    bound = float(env.action_space.high[WRIST_JOINT])
     yaws = []  # the clip's, after each step
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
     while not done:
         action = policy.agent_action(obs) + noise.sample(rng)
         sizes.append(float(np.abs(action).mean()))
         env_action = policy.scaler.to_env(np.clip(action, -1.0, 1.0)).astype(np.float32)
+        if square_wrist:
+            env_action[WRIST_JOINT] = squaring_wrist_velocity(base.yaw(), base.dt, bound)
         obs, _, terminated, truncated, info = env.step(env_action)
         steps += 1
         done = terminated or truncated
@@ -84,8 +102,10 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0) -> dict:
     }
 
 
-def audit(policy, env, episodes: int, seed: int, noise_std: float = 0.0) -> list[dict]:
-    return [rollout(policy, env, seed + i, noise_std) for i in range(episodes)]
+def audit(
+    policy, env, episodes: int, seed: int, noise_std: float = 0.0, square_wrist: bool = False
+) -> list[dict]:
+    return [rollout(policy, env, seed + i, noise_std, square_wrist) for i in range(episodes)]
 
 
 def turn_per_pan(rows: list[dict], at: str) -> float | None:
@@ -167,9 +187,15 @@ def main(argv: list[str] | None = None) -> None:
         "--noise-std", type=float, default=0.0,
         help=f"exploration noise std, agent units (0: greedy; training: {INSERTION_NOISE_STD})",
     )  # fmt: skip
+    parser.add_argument(
+        "--square-wrist", action="store_true",
+        help="the clip: a privileged controller turns the wrist to square it (counterfactual)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if not args.noise_std >= 0.0:
         parser.error(f"--noise-std must be >= 0, got {args.noise_std}")
+    if args.square_wrist and not args.env.startswith("Clip"):
+        parser.error(f"--square-wrist turns the clip; {args.env} has none")
     ensemble = None
     if args.models is not None:
         from reward_vision import RewardEnsemble
@@ -181,8 +207,10 @@ def main(argv: list[str] | None = None) -> None:
     env = make_env(config, ensemble)
     policy = edriad_agent.load_policy(args.checkpoint, env)
     acting = f"noise std {args.noise_std}" if args.noise_std > 0.0 else "greedy"
+    if args.square_wrist:
+        acting += ", the wrist squaring the clip (privileged)"
     print(f"{args.checkpoint} on {args.env}, seeds {args.seed}+, {acting}\n")
-    rows = audit(policy, env, args.episodes, args.seed, args.noise_std)
+    rows = audit(policy, env, args.episodes, args.seed, args.noise_std, args.square_wrist)
     print(markdown(rows))
     print(f"\n{summary(rows)}")
     env.close()

@@ -59,6 +59,10 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
         landing_audit.main([str(paths.agent), "--noise-std", "-1"])
     with pytest.raises(FileNotFoundError):
         landing_audit.main([str(tmp_path / "nowhere")])
+    with pytest.raises(ValueError, match="clip"):
+        landing_audit.rollout(policy, env, 5, square_wrist=True)
+    with pytest.raises(SystemExit):  # the peg has no clip to square
+        landing_audit.main([str(paths.agent), "--square-wrist"])
     env.close()
     # the clip has the peg's spaces: the same policy, on a turned housing, reports its yaw
     clip = make_env(dataclasses.replace(config, env_id="ClipInsertRandom-v0"))
@@ -68,6 +72,10 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     assert (r["yaw_at_face"] is None) == (r["at_face_step"] is None)
     assert len(r["yaw_by_step"]) == r["steps"] and r["yaw_by_step"][-1] == r["yaw_at_end"]
     assert "| " + f"{r['pan']:+.3f}" + " | " in landing_audit.markdown([r])
+    # the counterfactual wrist squares the clip that the policy alone leaves turned
+    squared = landing_audit.rollout(edriad_agent.load_policy(paths.agent, clip), clip, seed=3,
+                                    square_wrist=True)  # fmt: skip
+    assert abs(r["yaw_at_end"]) > 0.1 and abs(squared["yaw_at_end"]) < 0.01
     clip.close()
 
 
