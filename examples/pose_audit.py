@@ -1,16 +1,19 @@
-"""Which socket poses a policy fails on: its episodes by the socket's pan, as a Markdown table.
+"""Which socket poses a policy fails on: its episodes by the socket's pan (or tilt), as a
+Markdown table.
 
     python examples/pose_audit.py <trial>/evaluation/final
     python examples/pose_audit.py <trial>/agent --first-step 4000   # training, from step 4000
+    python examples/pose_audit.py <ends dir> --by tilt --signed --bins -3 -1.7 1.7 3
 
 Reads an ``episode_ends.csv`` (the pipeline's training in ``<trial>/agent``, its greedy
 evaluation in ``<trial>/evaluation/{final,pretrained}``, or ``evaluate_checkpoint.py
---ends-dir``), written with the socket's ``pan`` (from bd81abc on), and groups the episodes by
-the pan's size (``--bins``, degrees). An episode succeeded if it ended with the plug in. For the
-failures it gives the median distance of the tip off the hole's axis and, for the clip, the
-mean size of its yaw against the housing (the holes leave about 0.05 rad), beside the
-successes' yaw: whether a policy fails where the housing is turned because it did not turn
-the clip with it.
+--ends-dir``), written with the socket's ``pan`` and ``tilt`` (from bd81abc on), and groups the
+episodes by the pan's size (``--bins``, degrees; ``--by tilt`` for the tilt, ``--signed`` to
+bin the signed angle). An episode succeeded if it ended with the plug in. For the failures it
+gives how many stopped part-way in (the tip past the face, 1 mm or more), the median distance
+of the tip off the hole's axis and, for the clip, the mean size of its yaw against the housing
+(the holes leave about 0.05 rad), beside the successes' yaw: whether a policy fails where the
+housing is turned because it did not turn the clip with it.
 """
 
 from __future__ import annotations
@@ -25,10 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from timeout_audit import ends_file, read_ends  # noqa: E402
 
-HEADER = (
-    "| socket pan (deg) | episodes | ended in | failed: median mm off the axis "
-    "| mean yaw at the end (rad): in / failed |\n|---|---|---|---|---|"
-)
+#: Depth (mm into the bore) from which a failed episode counts as stopped part-way in.
+PART_IN_MM = 1.0
 
 
 def _mean_yaw(rows: list[dict]) -> float | None:
@@ -37,35 +38,48 @@ def _mean_yaw(rows: list[dict]) -> float | None:
     return float(np.mean(known)) if known else None
 
 
-def pose_bins(rows: list[dict], bins: list[float], first_step: int = 0) -> list[dict]:
-    """One dict per bin of |pan| (degrees, edges ``bins``), over the episodes that ended
-    after ``first_step`` env steps."""
-    if rows and rows[0].get("pan") in (None, ""):
-        raise ValueError("episode_ends.csv has no socket pan (written before bd81abc)")
+def pose_bins(
+    rows: list[dict], bins: list[float], first_step: int = 0, by: str = "pan", signed=False
+) -> list[dict]:
+    """One dict per bin of the socket's ``by`` angle ("pan" or "tilt"; its size unless
+    ``signed``; degrees, edges ``bins``), over the episodes that ended after ``first_step``
+    env steps."""
+    if by not in ("pan", "tilt"):
+        raise ValueError(f"by must be 'pan' or 'tilt', got {by!r}")
+    if rows and rows[0].get(by) in (None, ""):
+        raise ValueError(f"episode_ends.csv has no socket {by} (written before bd81abc)")
     rows = [r for r in rows if r["env_steps"] > first_step]
     out = []
+    degrees = [float(np.degrees(float(r[by]))) for r in rows]
+    if not signed:
+        degrees = [abs(d) for d in degrees]
     for lo, hi in zip(bins[:-1], bins[1:], strict=True):
-        sel = [r for r in rows if lo <= abs(np.degrees(float(r["pan"]))) < hi]
+        sel = [r for r, d in zip(rows, degrees, strict=True) if lo <= d < hi]
         ok = [r for r in sel if int(r["inserted"])]
         failed = [r for r in sel if not int(r["inserted"])]
         off = [np.hypot(float(r["x_mm"]), float(r["y_mm"])) for r in failed]
         out.append(
-            {"pan_deg": (lo, hi), "episodes": len(sel), "inserted": len(ok),
+            {"angle_deg": (lo, hi), "episodes": len(sel), "inserted": len(ok),
+             "failed_part_in": sum(float(r["depth_mm"]) >= PART_IN_MM for r in failed),
              "failed_off_axis_mm": float(np.median(off)) if off else None,
              "yaw_inserted": _mean_yaw(ok), "yaw_failed": _mean_yaw(failed)}
         )  # fmt: skip
     return out
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict], by: str = "pan") -> str:
     def num(v: float | None, fmt: str) -> str:
         return "-" if v is None else format(v, fmt)
 
-    lines = [HEADER]
+    lines = [
+        f"| socket {by} (deg) | episodes | ended in | failed: part-way in "
+        "| failed: median mm off the axis | mean yaw at the end (rad): in / failed |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lo, hi = r["pan_deg"]
+        lo, hi = r["angle_deg"]
         lines.append(
-            f"| {lo:g}-{hi:g} | {r['episodes']} | {r['inserted']} | "
+            f"| {lo:g} to {hi:g} | {r['episodes']} | {r['inserted']} | {r['failed_part_in']} | "
             f"{num(r['failed_off_axis_mm'], '.1f')} | "
             f"{num(r['yaw_inserted'], '.3f')} / {num(r['yaw_failed'], '.3f')} |"
         )
@@ -76,13 +90,16 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+", help="folders or episode_ends.csv files")
     parser.add_argument("--bins", type=float, nargs="+", default=[0, 2, 4, 6, 12],
-                        help="|pan| bin edges, degrees")  # fmt: skip
+                        help="bin edges, degrees (the angle's size unless --signed)")  # fmt: skip
+    parser.add_argument("--by", choices=("pan", "tilt"), default="pan")
+    parser.add_argument("--signed", action="store_true", help="bin the signed angle")
     parser.add_argument("--first-step", type=int, default=0, help="episodes ending after it")
     args = parser.parse_args(argv)
     for run in args.runs:
         path = ends_file(run)
         print(f"\n{path}\n")
-        print(markdown(pose_bins(read_ends(path), args.bins, args.first_step)))
+        rows = pose_bins(read_ends(path), args.bins, args.first_step, args.by, args.signed)
+        print(markdown(rows, args.by))
 
 
 if __name__ == "__main__":

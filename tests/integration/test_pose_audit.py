@@ -37,10 +37,33 @@ def test_episodes_grouped_by_the_size_of_the_pan(tmp_path):
     assert (small["yaw_inserted"], small["yaw_failed"]) == pytest.approx((0.01, 0.02))
     assert (large["episodes"], large["inserted"], large["failed_off_axis_mm"]) == (3, 1, 7.0)
     assert (large["yaw_inserted"], large["yaw_failed"]) == pytest.approx((0.03, 0.11))
-    assert "| 2-12 | 3 | 1 | 7.0 | 0.030 / 0.110 |" in pose_audit.markdown([large])
+    assert (small["failed_part_in"], large["failed_part_in"]) == (0, 0)  # all on the face
+    assert "| 2 to 12 | 3 | 1 | 0 | 7.0 | 0.030 / 0.110 |" in pose_audit.markdown([large])
     # from a step on: the first two episodes (60 steps) left out
     (later,) = pose_audit.pose_bins(read_ends(csv), [0, 12], first_step=60)
     assert later["episodes"] == 3
+
+
+def test_episodes_grouped_by_the_signed_tilt(tmp_path):
+    csv = _write(
+        tmp_path / "episode_ends.csv",
+        [
+            "0,40,time_limit,0,11.3,0.3,0.0,,,,0.0100,0.0450",  # +2.6 deg, stuck 11 mm in
+            "1,12,visual_reward,1,18.0,0.1,0.1,,,,0.0100,-0.0450",  # -2.6 deg, in
+            "2,14,visual_reward,1,17.0,0.1,0.1,,,,0.0100,0.0100",  # +0.6 deg, in
+            "3,40,time_limit,0,0.5,3.0,4.0,,,,0.0100,0.0400",  # +2.3 deg, on the face
+        ],
+    )
+    below, level, above = pose_audit.pose_bins(read_ends(csv), [-3, -1.7, 1.7, 3], by="tilt",
+                                               signed=True)  # fmt: skip
+    assert [b["episodes"] for b in (below, level, above)] == [1, 1, 2]
+    assert (above["inserted"], above["failed_part_in"], above["failed_off_axis_mm"]) == (0, 1, 2.65)
+    assert "| socket tilt (deg) |" in pose_audit.markdown([above], by="tilt")
+    # by its size, the two tilted ones share a bin
+    (tilted,) = pose_audit.pose_bins(read_ends(csv), [1.7, 3], by="tilt")
+    assert tilted["episodes"] == 3
+    with pytest.raises(ValueError, match="'pan' or 'tilt'"):
+        pose_audit.pose_bins(read_ends(csv), [0, 3], by="roll")
 
 
 def test_a_file_without_the_pan_is_named(tmp_path):
