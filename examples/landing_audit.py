@@ -4,7 +4,9 @@ then, how deep it got, whether and when it was inserted (at any step, as trainin
 where the tip ended (and, for the clip, how many prongs were seated) and how the episode ended;
 for the clip also its yaw against the housing at the face and at the end, beside the socket's
 pan (the holes leave about 0.05 rad of yaw: a clip that reaches the face turned further must
-turn there).
+turn there); and how far the plug leans across the hole's axis at the face and at the end,
+beside the socket's tilt (the peg's 0.25 mm a side of clearance: about 0.025 rad of lean over
+10 mm of depth).
 
     python examples/landing_audit.py runs/experiments/peg_fixed_state/trials/edriad-seed0/agent \\
         --env PegInsertFixed-v0 --episodes 8
@@ -61,6 +63,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0, square_wrist: bool =
     rng = np.random.default_rng(seed)
     noise = edriad_agent.ExplorationNoise("gaussian", noise_std, env.action_space.shape[0])
     done, steps, sizes, landed, off_axis, deepest = False, 0, [], None, None, -np.inf
+    lean_at_face = None
     bound = float(env.action_space.high[WRIST_JOINT])
     yaws = []  # the clip's, after each step
     inserted_at = None  # as training and the pipeline's evaluation count it: at any step
@@ -81,6 +84,7 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0, square_wrist: bool =
         if landed is None and info["insertion_depth"] > FACE_DEPTH:
             local = base.tip_in_socket_frame()
             landed, off_axis = steps, 1000.0 * float(np.hypot(local[0], local[1]))
+            lean_at_face = _lean(base)
     end = 1000.0 * base.tip_in_socket_frame()
     seated = info.get("prongs_seated")
     return {
@@ -96,10 +100,18 @@ def rollout(policy, env, seed: int, noise_std: float = 0.0, square_wrist: bool =
         "end_mm": [round(float(v), 1) for v in end],
         "prongs_seated": None if seated is None else int(sum(seated)),
         "pan": base.socket_pose["pan"],
+        "tilt": base.socket_pose["tilt"],
+        # the plug's axis across the hole's (rad, x then y in the socket frame)
+        "lean_at_face": lean_at_face,
+        "lean_at_end": _lean(base),
         "yaw_at_face": yaws[landed - 1] if clip and landed is not None else None,
         "yaw_at_end": yaws[-1] if clip else None,
         "yaw_by_step": yaws,  # empty for the peg
     }
+
+
+def _lean(base) -> list[float]:
+    return [round(float(v), 4) for v in base.plug_axis_in_socket_frame()[:2]]
 
 
 def audit(
@@ -155,8 +167,9 @@ def markdown(rows: list[dict]) -> str:
     lines = [
         "| episode | steps | inserted | ended by | mean \\|a\\| | at the face by step "
         "| off the axis there (mm) | deepest (mm) | ended at x, y, z (mm) | prongs seated "
-        "| socket pan (rad) | yaw at the face / at the end (rad) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| socket pan (rad) | yaw at the face / at the end (rad) | socket tilt (rad) "
+        "| lean x, y at the end (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def rad(v: float | None) -> str:
@@ -170,7 +183,9 @@ def markdown(rows: list[dict]) -> str:
             f"{r['mean_action']:.2f} | {face} | {off} | {r['deepest_mm']:.1f} | "
             "{:+.1f}, {:+.1f}, {:+.1f} | ".format(*r["end_mm"])
             + ("-" if r["prongs_seated"] is None else str(r["prongs_seated"]))
-            + f" | {r['pan']:+.3f} | {rad(r['yaw_at_face'])} / {rad(r['yaw_at_end'])} |"
+            + f" | {r['pan']:+.3f} | {rad(r['yaw_at_face'])} / {rad(r['yaw_at_end'])} | "
+            + f"{r['tilt']:+.3f} | "
+            + "{:+.3f}, {:+.3f} |".format(*r["lean_at_end"])
         )
     return "\n".join(lines)
 

@@ -96,6 +96,21 @@ def test_socket_pose_option_and_ranges():
     assert pans.std() > 0.05
 
 
+def test_plug_axis_in_the_socket_frame_leans_with_the_tilt():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    leans = {}
+    for tilt in (-0.05, 0.0, 0.05):
+        env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": tilt}})
+        axis = env.unwrapped.plug_axis_in_socket_frame()
+        assert np.linalg.norm(axis) == pytest.approx(1.0) and axis[2] < -0.99
+        leans[tilt] = axis[:2]
+    # the plug starts about vertical: a socket tilted by t leans it by about t across x
+    assert abs(leans[0.0]).max() < 0.02
+    assert leans[0.05][0] - leans[0.0][0] == pytest.approx(0.05, abs=0.002)
+    assert leans[-0.05][0] - leans[0.0][0] == pytest.approx(-0.05, abs=0.002)
+    assert leans[0.05][1] == pytest.approx(leans[0.0][1], abs=0.002)
+
+
 def test_lowering_the_plug_past_the_socket_block_ends_by_the_beside_socket_rule():
     # Aimed 6 mm outside the block's edge (half width 30 mm) and pushed down as if into a hole:
     # the tip passes below the face beside the block, where the wrist image looks inserted.

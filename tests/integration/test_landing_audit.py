@@ -42,6 +42,8 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
             assert 1 <= r["at_face_step"] <= r["steps"] and r["off_axis_mm"] >= 0.0
         assert len(r["end_mm"]) == 3 and r["prongs_seated"] is None  # the peg has no prongs
         assert r["yaw_at_face"] is None and r["yaw_at_end"] is None and r["pan"] == 0.0
+        assert r["tilt"] == 0.0 and len(r["lean_at_end"]) == 2
+        assert (r["lean_at_face"] is None) == (r["at_face_step"] is None)
         assert -r["end_mm"][2] <= r["deepest_mm"] + 0.051  # end_mm is rounded to 0.1 mm
     # the same seed gives the same episode (a greedy policy, a seeded reset)
     assert landing_audit.rollout(policy, env, 5) == rows[0]
@@ -68,6 +70,9 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     clip = make_env(dataclasses.replace(config, env_id="ClipInsertRandom-v0"))
     r = landing_audit.rollout(edriad_agent.load_policy(paths.agent, clip), clip, seed=3)
     assert r["pan"] == clip.unwrapped.socket_pose["pan"] != 0.0
+    assert r["tilt"] == clip.unwrapped.socket_pose["tilt"]
+    assert r["lean_at_end"] == pytest.approx(clip.unwrapped.plug_axis_in_socket_frame()[:2],
+                                             abs=1e-4)  # fmt: skip
     assert r["yaw_at_end"] == clip.unwrapped.yaw() and r["prongs_seated"] is not None
     assert (r["yaw_at_face"] is None) == (r["at_face_step"] is None)
     assert len(r["yaw_by_step"]) == r["steps"] and r["yaw_by_step"][-1] == r["yaw_at_end"]

@@ -265,6 +265,13 @@ class InsertionEnv(gym.Env, EzPickle):
         opening, frame = self.socket_frame()
         return frame.T @ (self.plug_tip()[0] - opening)
 
+    def plug_axis_in_socket_frame(self) -> np.ndarray:
+        """The plug's axis (from the flange towards its tip) in the socket frame: (0, 0, -1)
+        when it is square to the hole; its x and y are then about how far (rad) it leans
+        across the hole's axis, +x towards the wrist camera's side at reset."""
+        _, frame = self.socket_frame()
+        return frame.T @ self.plug_tip()[1][:, 2]
+
     @property
     def arm_dofs(self) -> np.ndarray:
         """Indices of the seven arm joints in ``qvel`` (and Jacobian columns)."""
