@@ -149,6 +149,20 @@ def test_checkpoint_from_other_config_refused_and_untouched(tmp_path):
     assert res.train().env_steps == 70
 
 
+def test_corrupt_or_truncated_checkpoint_is_named_and_kept(tmp_path):
+    config = cfg(total_env_steps=20, pretrain_updates=5)
+    Trainer(make_env(), config, scripted_demos(2, 0), tmp_path).train()
+    path = tmp_path / "checkpoint.pt"
+    whole = path.read_bytes()
+    for broken in (whole[: len(whole) // 2], b"not a checkpoint"):
+        path.write_bytes(broken)
+        with pytest.raises(ValueError, match="checkpoint.pt is not a readable checkpoint"):
+            Trainer(make_env(), config, None, tmp_path, resume=True)
+        with pytest.raises(ValueError, match="not a readable checkpoint"):
+            load_policy(path, make_env())
+        assert path.read_bytes() == broken  # left as it was found
+
+
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_every_variant_runs(variant):
     config = with_variant(cfg(total_env_steps=40, pretrain_updates=10), variant)

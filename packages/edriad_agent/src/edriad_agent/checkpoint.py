@@ -40,7 +40,10 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         path = path / CHECKPOINT_NAME
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint at {path}")
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # pickle, zip and EOF errors alike: the file is not readable
+        raise ValueError(f"{path} is not a readable checkpoint (corrupt or truncated?): {e}") from e
     if not isinstance(state, dict) or state.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{path} is not an edriad_agent checkpoint (format {FORMAT_VERSION})")
     return state
