@@ -83,6 +83,11 @@ def test_minari_round_trip(tmp_path, monkeypatch):
     assert demos[0].observations.shape[1] == 2
     by_path = load_minari_demos(tmp_path / "edriadtest" / "point-v0")
     np.testing.assert_array_equal(by_path[0].actions, demos[0].actions)
+    # a truncated data file is named, not a bare assert or h5py error
+    (data,) = (tmp_path / "edriadtest" / "point-v0" / "data").glob("*.hdf5")
+    data.write_bytes(data.read_bytes()[:200])
+    with pytest.raises(ValueError, match="point-v0.* is not a readable Minari dataset"):
+        load_minari_demos(tmp_path / "edriadtest" / "point-v0")
 
 
 def test_normalizer_groups_offsets_and_scales():

@@ -149,11 +149,19 @@ def load_minari_demos(
             "loading Minari demos needs the extra: pip install 'edriad_agent[minari]'"
         ) from exc
     dataset = dataset_or_path
-    if isinstance(dataset_or_path, str | os.PathLike):
-        path = os.fspath(dataset_or_path)
+    if not isinstance(dataset_or_path, str | os.PathLike):
+        return [episode_from_minari(ep, observation_fn) for ep in dataset.iterate_episodes()]
+    path = os.fspath(dataset_or_path)
+    try:
         if os.path.isdir(path):
             data = os.path.join(path, "data")
             dataset = minari.MinariDataset(data if os.path.isdir(data) else path)
         else:
             dataset = minari.load_dataset(path)
-    return [episode_from_minari(ep, observation_fn) for ep in dataset.iterate_episodes()]
+        episodes = list(dataset.iterate_episodes())
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # Minari's own checks are bare asserts and h5py errors
+        detail = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise ValueError(f"{path} is not a readable Minari dataset ({detail})") from e
+    return [episode_from_minari(ep, observation_fn) for ep in episodes]
