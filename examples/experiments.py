@@ -250,6 +250,13 @@ EXPERIMENTS = {
                 "reward_hold_steps": 3,
                 "agent_overrides": {"critic_layer_norm": True, "demo_weight_floor": 0.2},
             },
+            critic_layer_norm_reward2000_hold3_offset={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_steps": 2000,
+                "reward_hold_steps": 3,
+                "reward_offset_weight": 1.0,
+                "agent_overrides": {"critic_layer_norm": True},
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
@@ -260,7 +267,10 @@ EXPERIMENTS = {
         "and with the reward paid only once it has held 3 steps (not in the paper; the "
         "classifiers reward the clip a step before its second prong seats), and with that a "
         "floor of 0.2 under the demonstration losses' weight (not in the paper; the trained "
-        "policies turned the clip half as far as the demonstrations before they landed).",
+        "policies turned the clip half as far as the demonstrations before they landed), or "
+        "with the offset loss again (its features near the face carried little of the clip's "
+        "offset from the holes, and the held reward's misses on turned housings were the clip "
+        "3-8 mm off them).",
     ),
     "visual_features": Experiment(
         insertion_trial,
