@@ -55,6 +55,8 @@ def shared_name(config: PipelineConfig) -> str:
         kind += f"-demos{config.positive}+{config.negative}"
     if config.vision and config.reward_offset_weight:
         kind += f"-offset{config.reward_offset_weight:g}"
+        if config.reward_offset_orientation:
+            kind += "-orientation"
     if config.vision and config.reward_steps != PipelineConfig.reward_steps:
         kind += f"-steps{config.reward_steps}"
     return f"{config.env_id}-{kind}"
@@ -64,9 +66,9 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
     ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``reward_offset_weight``,
-    ``reward_hold_steps``, ``eval_episodes``, and ``agent_overrides`` (config field -> value;
-    ``edriad tune`` passes its proposals here). The result is the evaluation plus
-    ``total_reward``, the reward summed over training."""
+    ``reward_offset_orientation``, ``reward_hold_steps``, ``eval_episodes``, and
+    ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here). The
+    result is the evaluation plus ``total_reward``, the reward summed over training."""
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
@@ -74,6 +76,7 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         negative=params.get("negative", 25),
         reward_steps=params.get("reward_steps", 1000),
         reward_offset_weight=params.get("reward_offset_weight", 0.0),
+        reward_offset_orientation=params.get("reward_offset_orientation", False),
         reward_hold_steps=params.get("reward_hold_steps", 1),
         eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
@@ -191,12 +194,20 @@ EXPERIMENTS = {
                 "env_id": "PegInsertRandom-v0",
                 "reward_offset_weight": 1.0,
                 "agent_overrides": LAYER_NORM_BF16,
-            }
+            },
+            critic_layer_norm_bfloat16_offset_orientation={
+                "env_id": "PegInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "reward_offset_orientation": True,
+                "agent_overrides": LAYER_NORM_BF16,
+            },
         ),
         "The headline protocol on the LayerNorm critic (bfloat16 updates) with classifiers "
         "trained to keep the plug's offset from the hole in their features (not in the paper): "
         "the plug stopped on the face on the wrist camera's side, where the paper's features "
-        "do not tell the offset.",
+        "do not tell the offset; and with the plug's orientation against the socket in those "
+        "labels too (the features did not tell the socket's tilt, and the last misses were the "
+        "plug stuck part-way in, leaning past the clearance).",
     ),
     "peg_random_slow_actor": Experiment(
         insertion_trial,

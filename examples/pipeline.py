@@ -74,6 +74,10 @@ class PipelineConfig:
     the plug's offset from the hole near the socket's face (labels from the demos' recorded
     joints and socket pose, ``insertion_envs.demos.hole_offsets``); 0, the paper's
     classifiers, has none."""
+    reward_offset_orientation: bool = False
+    """Not in the paper: the offset loss's labels also hold the plug's orientation against the
+    socket on every frame (its lean across the hole's axis and, for the clip, its yaw), so that
+    the features keep the socket's tilt too; needs ``reward_offset_weight``."""
     reward_hold_steps: int = 1
     """Not in the paper (1: paid on the first rewarded image): steps in a row the visual
     reward must hold before it is paid and ends the episode (``VisualRewardWrapper``'s
@@ -84,6 +88,13 @@ class PipelineConfig:
     """Seed of the demos, the agent and the evaluation."""
     agent: edriad_agent.EDRIADConfig = field(default_factory=insertion_agent_config)
     """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
+
+    def __post_init__(self):
+        if self.reward_offset_orientation and not self.reward_offset_weight:
+            raise ValueError(
+                "reward_offset_orientation adds labels to the offset loss: "
+                "set reward_offset_weight as well"
+            )
 
 
 @dataclass(frozen=True)
@@ -143,7 +154,9 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
             from insertion_envs.demos import hole_offsets
             from reward_vision import ArchitectureConfig, LossWeights
 
-            offsets = hole_offsets(config.env_id, load_demos(paths.demos))
+            offsets = hole_offsets(
+                config.env_id, load_demos(paths.demos), orientation=config.reward_offset_orientation
+            )
             data = dataclasses.replace(data, offset=offsets)  # checks one row per image
             # the agent's features are the first model's; the second keeps the paper's loss
             # and its veto on the reward (with the term in both, the plug held above the
@@ -151,7 +164,7 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
             train = dataclasses.replace(
                 train,
                 loss=LossWeights(offset=config.reward_offset_weight),
-                arch=ArchitectureConfig(offset_outputs=2),
+                arch=ArchitectureConfig(offset_outputs=offsets.shape[1]),
                 offset_models=(0,),
             )
         _, report = train_ensemble(data, train, out_dir=out)

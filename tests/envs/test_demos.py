@@ -167,6 +167,34 @@ def test_hole_offsets_label_the_frames_near_the_face(recorded):
     assert start == len(offsets)
 
 
+def test_orientation_labels_add_the_plugs_lean_on_every_frame(recorded):
+    from insertion_envs.demos import hole_offsets
+    from insertion_envs.demos.offset_labels import ANGLE_LEVER, replayed_poses
+
+    out, _ = recorded
+    demos = load_demos(out)
+    plain = hole_offsets("PegInsertFixed-v0", demos)
+    labels = hole_offsets("PegInsertFixed-v0", demos, orientation=True)
+    assert labels.shape == (len(plain), 4)
+    np.testing.assert_array_equal(labels[:, :2], plain)  # NaN where plain is NaN
+    assert np.isfinite(labels[:, 2:]).all()
+    env = gym.make("PegInsertFixed-v0", use_camera=False).unwrapped
+    env.reset(seed=0)
+    ep = next(iter(demos.iterate_episodes()))
+    pose = ep.infos["socket_pose"]
+    _, turns = replayed_poses(env, ep.observations["state"][:, :7], pose["pan"], pose["tilt"])
+    np.testing.assert_allclose(labels[: len(turns), 2:], ANGLE_LEVER * turns)
+    assert np.abs(turns).max() < 0.05  # the round plug on the level socket: a small lean
+    env.close()
+    # the clip's labels add its yaw: an unturned clip over a housing panned 0.1 rad
+    clip = gym.make("ClipInsertRandom-v0", use_camera=False).unwrapped
+    clip.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": 0.0}})
+    qpos = clip.data.qpos[clip.arm_qpos_adr][None].copy()
+    _, turns = replayed_poses(clip, qpos, np.array([0.1]), np.array([0.0]))
+    assert turns.shape == (1, 3) and turns[0, 2] == pytest.approx(-0.1, abs=0.02)
+    clip.close()
+
+
 def test_replayed_tips_are_the_live_tip():
     """Recomputed from the recorded joints and socket pose, the tip is where it was."""
     import mujoco

@@ -239,3 +239,16 @@ def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
     assert ["offset" in losses for losses in saved["final_losses"]] == [True, False]
     plain = json.loads((tiny_run / "reward_models" / "config.json").read_text())
     assert plain["architecture"]["offset_outputs"] == 0
+
+
+def test_reward_stage_with_orientation_labels(tiny_run, tmp_path):
+    """``reward_offset_orientation`` adds the plug's lean (x, y) to the offset head's outputs."""
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    (shared / "demos").symlink_to(tiny_run / "demos")
+    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_steps=3, reward_offset_weight=1.0,
+                            reward_offset_orientation=True)  # fmt: skip
+    ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
+    assert ensemble.arch.offset_outputs == 4
+    with pytest.raises(ValueError, match="set reward_offset_weight"):
+        PipelineConfig(reward_offset_orientation=True)

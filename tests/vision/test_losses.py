@@ -110,6 +110,17 @@ def test_offset_loss_counts_the_known_offsets_only():
     assert float(none_known.detach()) == 0.0 and none_known.requires_grad
 
 
+def test_offset_loss_leaves_out_unknown_entries_of_a_row():
+    predicted = torch.tensor([[1.0, 2.0, 3.0], [0.0, 0.0, 1.0]], requires_grad=True)
+    nan = float("nan")
+    # row 0: all known, errors 0, 4, 1; row 1: only its last entry, error 1
+    offset = torch.tensor([[0.01, 0.0, 0.02], [nan, nan, 0.0]])
+    loss = offset_loss(predicted, offset, scale=0.01)
+    assert float(loss.detach()) == pytest.approx((0 + 4 + 1 + 1) / 2)
+    loss.backward()
+    assert predicted.grad[1, :2].abs().sum() == 0.0 and predicted.grad[1, 2] > 0
+
+
 def test_total_loss_adds_the_offset_term_only_when_weighted():
     torch.manual_seed(0)
     model = InsertionClassifier(ArchitectureConfig(offset_outputs=2))

@@ -10,6 +10,8 @@
 The last term is ours and off by default: a linear head h predicts the plug's offset o across
 the hole's axis (m, scaled by s = 2 mm) on the images where it is known (for the insertion
 tasks, the demos' frames near the socket's face), so that the features keep where the hole is.
+Its targets may hold more columns (the insertion tasks can add the plug's orientation against
+the socket), each known on its own images: unknown entries are NaN and left out.
 
 ``total_loss`` adds them with the weights of ``LossWeights``. Conventions where the paper is terse:
 - the cross-entropy is the binary one on the single logit, averaged over the batch;
@@ -94,13 +96,15 @@ def noise_invariance_loss(features: torch.Tensor, noisy_features: torch.Tensor) 
 def offset_loss(
     predicted: torch.Tensor, offset: torch.Tensor, scale: float = 0.002
 ) -> torch.Tensor:
-    """Mean over the rows whose offset is known (finite) of |predicted - offset / scale|^2;
-    0 when no row's is (a batch of negative demos' images)."""
-    known = torch.isfinite(offset).all(-1)
+    """Mean over the rows with any known (finite) entry of |predicted - offset / scale|^2 summed
+    over that row's known entries (so, when whole rows are known or not, the mean over the
+    known rows); 0 when no entry is known (a batch of negative demos' images)."""
+    known = torch.isfinite(offset)
     if not known.any():
         return predicted.sum() * 0.0
-    target = offset[known].to(predicted.dtype) / scale
-    return (predicted[known] - target).pow(2).sum(-1).mean()
+    target = torch.where(known, offset, 0.0).to(predicted.dtype) / scale
+    squared = (predicted - target).pow(2) * known
+    return squared.sum() / known.any(-1).sum()
 
 
 def total_loss(
