@@ -268,6 +268,14 @@ EXPERIMENTS = {
                 "reward_offset_weight": 1.0,
                 "agent_overrides": {"critic_layer_norm": True},
             },
+            critic_layer_norm_reward2000_hold3_offset_orientation={
+                "env_id": "ClipInsertRandom-v0",
+                "reward_steps": 2000,
+                "reward_hold_steps": 3,
+                "reward_offset_weight": 1.0,
+                "reward_offset_orientation": True,
+                "agent_overrides": {"critic_layer_norm": True},
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
@@ -281,7 +289,9 @@ EXPERIMENTS = {
         "policies turned the clip half as far as the demonstrations before they landed), or "
         "with the offset loss again (its features near the face carried little of the clip's "
         "offset from the holes, and the held reward's misses on turned housings were the clip "
-        "3-8 mm off them).",
+        "3-8 mm off them), with or without the clip's orientation against the housing in its "
+        "labels too (the features told the housing's pan to 0.046 rad, about all the holes "
+        "allow).",
     ),
     "visual_features": Experiment(
         insertion_trial,
