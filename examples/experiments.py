@@ -139,6 +139,14 @@ SLOW_ACTOR_FLOOR = {"actor_lr": 1e-6, "pretrain_updates": 10_000, "demo_weight_f
 #: the CPU has bfloat16 in hardware (faster with AMX; docs/RESULTS.md compares its learning with
 #: float32's; every bfloat16 run there had AMX), else float32 (emulated bfloat16 is 18x slower).
 LAYER_NORM_BF16 = {"critic_layer_norm": True, "precision": "auto"}
+#: The seventh clip run's setting: classifiers trained 2000 steps, the reward paid once it has
+#: held 3 steps (not in the paper), the LayerNorm critic; its variants change one thing more.
+CLIP_HELD_REWARD = {
+    "env_id": "ClipInsertRandom-v0",
+    "reward_steps": 2000,
+    "reward_hold_steps": 3,
+    "agent_overrides": {"critic_layer_norm": True},
+}
 
 #: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
 #: the ground truth: no perception between the agent and the task.
@@ -249,32 +257,19 @@ EXPERIMENTS = {
                 "reward_steps": 2000,
                 "agent_overrides": {"critic_layer_norm": True},
             },
-            critic_layer_norm_reward2000_hold3={
-                "env_id": "ClipInsertRandom-v0",
-                "reward_steps": 2000,
-                "reward_hold_steps": 3,
-                "agent_overrides": {"critic_layer_norm": True},
-            },
+            critic_layer_norm_reward2000_hold3=CLIP_HELD_REWARD,
             critic_layer_norm_reward2000_hold3_floor0_2={
-                "env_id": "ClipInsertRandom-v0",
-                "reward_steps": 2000,
-                "reward_hold_steps": 3,
+                **CLIP_HELD_REWARD,
                 "agent_overrides": {"critic_layer_norm": True, "demo_weight_floor": 0.2},
             },
             critic_layer_norm_reward2000_hold3_offset={
-                "env_id": "ClipInsertRandom-v0",
-                "reward_steps": 2000,
-                "reward_hold_steps": 3,
+                **CLIP_HELD_REWARD,
                 "reward_offset_weight": 1.0,
-                "agent_overrides": {"critic_layer_norm": True},
             },
             critic_layer_norm_reward2000_hold3_offset_orientation={
-                "env_id": "ClipInsertRandom-v0",
-                "reward_steps": 2000,
-                "reward_hold_steps": 3,
+                **CLIP_HELD_REWARD,
                 "reward_offset_weight": 1.0,
                 "reward_offset_orientation": True,
-                "agent_overrides": {"critic_layer_norm": True},
             },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
