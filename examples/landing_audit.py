@@ -209,8 +209,6 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if not args.noise_std >= 0.0:
         parser.error(f"--noise-std must be >= 0, got {args.noise_std}")
-    if args.square_wrist and not args.env.startswith("Clip"):
-        parser.error(f"--square-wrist turns the clip; {args.env} has none")
     ensemble = None
     if args.models is not None:
         from reward_vision import RewardEnsemble
@@ -220,6 +218,9 @@ def main(argv: list[str] | None = None) -> None:
         env_id=args.env, vision=ensemble is not None, reward_hold_steps=args.hold
     )
     env = make_env(config, ensemble)
+    if args.square_wrist and not hasattr(env.unwrapped, "yaw"):  # rollout's test of a clip
+        env.close()
+        parser.error(f"--square-wrist turns the clip; {args.env} has none")
     policy = edriad_agent.load_policy(args.checkpoint, env)
     acting = f"noise std {args.noise_std}" if args.noise_std > 0.0 else "greedy"
     if args.square_wrist:
