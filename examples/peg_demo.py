@@ -12,6 +12,11 @@ CPU as bfloat16 on one with AMX (docs/RESULTS.md, "The main job").
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
         [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
+    .venv/bin/python examples/peg_demo.py --env ClipInsertRandom-v0 --reward-steps 2000 \
+        --reward-hold-steps 3 --reward-offset-weight 1 --reward-offset-orientation
+
+(the second: the clip with its headline run's reward settings, none of them in the paper;
+docs/RESULTS.md, "The eighth clip run").
 
 An interrupted run continues when given the same --out.
 """
@@ -54,7 +59,7 @@ def default_updates_per_step(preset_name: str, precision: str) -> int:
     return preset.updates_per_step
 
 
-def main(argv: list[str] | None = None) -> int:
+def argument_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<time>)")
     parser.add_argument("--env", default="PegInsertRandom-v0")
@@ -67,6 +72,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--positive", type=int, default=25)
     parser.add_argument("--negative", type=int, default=25)
     parser.add_argument("--reward-steps", type=int, default=1000)
+    parser.add_argument(
+        "--reward-offset-weight", type=float, default=0.0,
+        help="not in the paper: the classifiers also learn the plug's offset from the hole",
+    )  # fmt: skip
+    parser.add_argument(
+        "--reward-offset-orientation", action="store_true",
+        help="not in the paper: the offset's labels also hold the plug's lean and the clip's yaw "
+        "against the socket (needs --reward-offset-weight)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--reward-hold-steps", type=int, default=1,
+        help="not in the paper: the visual reward is paid once it has held this many steps",
+    )  # fmt: skip
     parser.add_argument("--eval-episodes", type=int, default=50, help="greedy, per policy")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
@@ -86,8 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         "--precision", choices=("auto", "float32", "bfloat16"), default="auto",
         help="of the learning updates; auto: bfloat16 where the CPU has AMX or AVX512-BF16",
     )  # fmt: skip
-    args = parser.parse_args(argv)
-    run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    return parser
+
+
+def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
+    """The run's settings from the command line (a bad combination is refused here, before
+    anything is collected or trained)."""
     precision = update_precision(args.precision)  # the report says which it ran in
     preset = edriad_agent.PRESETS[args.preset]()
     updates_per_step = args.updates_per_step
@@ -97,15 +119,28 @@ def main(argv: list[str] | None = None) -> int:
         preset, total_env_steps=args.env_steps, updates_per_step=updates_per_step,
         noise_std=args.noise_std, critic_layer_norm=args.critic_layer_norm, precision=precision,
     )  # fmt: skip
-    config = PipelineConfig(
+    return PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,
-        reward_steps=args.reward_steps, eval_episodes=args.eval_episodes, seed=args.seed,
-        agent=agent,
+        reward_steps=args.reward_steps, reward_offset_weight=args.reward_offset_weight,
+        reward_offset_orientation=args.reward_offset_orientation,
+        reward_hold_steps=args.reward_hold_steps, eval_episodes=args.eval_episodes,
+        seed=args.seed, agent=agent,
     )  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argument_parser()
+    args = parser.parse_args(argv)
+    try:
+        config = pipeline_config(args)
+    except ValueError as error:
+        parser.error(str(error))
+    run = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    agent = config.agent
     start = time.perf_counter()
     log(
-        f"run folder: {run}; agent: {args.env_steps} env steps, {updates_per_step} {precision} "
-        "updates after each"
+        f"run folder: {run}; agent: {agent.total_env_steps} env steps, "
+        f"{agent.updates_per_step} {agent.precision} updates after each"
     )
     paths = RunPaths(run)
     evaluation = run_pipeline(paths, config)

@@ -95,6 +95,11 @@ class PipelineConfig:
                 "reward_offset_orientation adds labels to the offset loss: "
                 "set reward_offset_weight as well"
             )
+        if not self.reward_offset_weight >= 0:
+            raise ValueError(f"reward_offset_weight must be >= 0, got {self.reward_offset_weight}")
+        from reward_vision import RewardHold
+
+        RewardHold(self.reward_hold_steps)  # refuses a bad hold before any demo is collected
 
 
 @dataclass(frozen=True)

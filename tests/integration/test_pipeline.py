@@ -252,3 +252,29 @@ def test_reward_stage_with_orientation_labels(tiny_run, tmp_path):
     assert ensemble.arch.offset_outputs == 4
     with pytest.raises(ValueError, match="set reward_offset_weight"):
         PipelineConfig(reward_offset_orientation=True)
+
+
+def test_main_job_takes_the_clip_headlines_reward_settings():
+    args = peg_demo.argument_parser().parse_args(
+        ["--env", "ClipInsertRandom-v0", "--reward-steps", "2000", "--reward-hold-steps", "3",
+         "--reward-offset-weight", "1", "--reward-offset-orientation"]
+    )  # fmt: skip
+    config = peg_demo.pipeline_config(args)
+    assert (config.env_id, config.reward_steps, config.reward_hold_steps) == (
+        "ClipInsertRandom-v0", 2000, 3)  # fmt: skip
+    assert config.reward_offset_weight == 1.0 and config.reward_offset_orientation
+    default = peg_demo.pipeline_config(peg_demo.argument_parser().parse_args([]))
+    assert (default.reward_offset_weight, default.reward_hold_steps) == (0.0, 1)
+
+
+@pytest.mark.parametrize(
+    "bad, named",
+    [(["--reward-offset-orientation"], "reward_offset_weight"),
+     (["--reward-hold-steps", "0"], "hold_steps"),
+     (["--reward-offset-weight", "-1"], "reward_offset_weight")],
+)  # fmt: skip
+def test_main_job_refuses_bad_reward_settings_before_it_starts(bad, named, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        peg_demo.main(["--out", str(tmp_path / "run"), *bad])
+    assert named in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()  # nothing collected, nothing written
