@@ -18,7 +18,8 @@ CPU as bfloat16 on one with AMX (docs/RESULTS.md, "The main job").
 (the second: the clip with its headline run's reward settings, none of them in the paper;
 docs/RESULTS.md, "The eighth clip run").
 
-An interrupted run continues when given the same --out.
+An interrupted run continues when given the same --out (and settings: demos or classifiers
+there made with others are refused, not reused).
 """
 
 from __future__ import annotations

@@ -136,9 +136,35 @@ def log(message: str) -> None:
 # -- stages --------------------------------------------------------------------------------------
 
 
+def refuse_other_settings(folder: Path, made: dict[str, Any], wanted: dict[str, Any]) -> None:
+    """Demos or classifiers already in a run folder, made with other settings than the run
+    asks for, are refused: reusing them would quietly mix two runs. Settings the folder does not
+    record (made by older code) are not compared."""
+    differ = {k: (made[k], v) for k, v in wanted.items() if k in made and made[k] != v}
+    if differ:
+        said = ", ".join(f"{k}={was!r} (this run: {now!r})" for k, (was, now) in differ.items())
+        raise ValueError(
+            f"{folder} was made with {said}; give the run another folder, or remove {folder}"
+        )
+
+
+def _recorded(path: Path) -> dict[str, Any]:
+    """A JSON record's contents, or {} where it cannot be read (its loader then says why)."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def demos_stage(paths: RunPaths, config: PipelineConfig):
     out = paths.demos
-    if not (out / "data" / "metadata.json").exists():
+    metadata = out / "data" / "metadata.json"
+    if metadata.exists():
+        made = _recorded(metadata).get("collection", {})
+        wanted = {"env_id": config.env_id, "positive": config.positive,
+                  "negative": config.negative, "seed": config.seed}  # fmt: skip
+        refuse_other_settings(out, made, wanted)
+    else:
         log(f"collecting {config.positive} + {config.negative} demos on {config.env_id}")
         collect_demos(
             config.env_id, positive=config.positive, negative=config.negative, out=out,
@@ -151,7 +177,18 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
     from reward_vision import RewardEnsemble, TrainConfig, load_data, train_ensemble
 
     out = paths.reward_models
-    if not (out / "config.json").exists():
+    if (out / "config.json").exists():
+        training = _recorded(out / "config.json").get("training", {})
+        made = {"reward_steps": training.get("steps")}
+        if "loss" in training and "arch" in training:
+            made["reward_offset_weight"] = training["loss"].get("offset", 0.0)
+            # an offset head with more than the offset's 2 outputs holds the orientation too
+            made["reward_offset_orientation"] = training["arch"].get("offset_outputs", 0) > 2
+        wanted = {"reward_steps": config.reward_steps,
+                  "reward_offset_weight": config.reward_offset_weight,
+                  "reward_offset_orientation": config.reward_offset_orientation}  # fmt: skip
+        refuse_other_settings(out, {k: v for k, v in made.items() if v is not None}, wanted)
+    else:
         log(f"training the two reward classifiers ({config.reward_steps} steps each)")
         data = load_data(str(paths.demos))
         train = TrainConfig(steps=config.reward_steps)

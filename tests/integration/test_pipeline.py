@@ -29,6 +29,10 @@ import edriad_agent  # noqa: E402
 from edriad_agent.runtime import native_bfloat16  # noqa: E402
 from reward_vision import held_rewards  # noqa: E402
 
+#: What ``tiny_run`` made its demos and classifiers with; the stages refuse to reuse them for
+#: other settings.
+TINY = {"env_id": "PegInsertFixed-v0", "positive": 3, "negative": 2, "reward_steps": 20}
+
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
@@ -51,7 +55,7 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     native = native_bfloat16()
     assert saved["config"]["precision"] == ("bfloat16" if native else "float32")
     assert 0.0 <= evaluation["success_rate"] <= 1.0
-    dataset = demos_stage(RunPaths(tiny_run), PipelineConfig(env_id="PegInsertFixed-v0"))
+    dataset = demos_stage(RunPaths(tiny_run), PipelineConfig(**TINY))
     steps = dataset.storage.metadata["collection"]["positive_mean_steps"]  # to the insertion
     assert evaluation["demonstrator_time_s"] == pytest.approx(steps * 0.2)
     report = (tiny_run / "report.md").read_text()
@@ -176,7 +180,7 @@ def test_clip_episode_ends_record_its_prongs_roll_and_yaw(tmp_path):
 
 
 def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
-    config = PipelineConfig(env_id="PegInsertFixed-v0")
+    config = PipelineConfig(**TINY)
     dataset = demos_stage(RunPaths(tiny_run), config)
     ensemble = reward_stage(RunPaths(tiny_run), config)
     demos = agent_demos(dataset, config, ensemble)
@@ -202,7 +206,7 @@ def test_agent_demos_carry_visual_features_and_visual_rewards(tiny_run):
 
 
 def test_agent_demos_end_where_a_held_reward_is_first_paid(tiny_run):
-    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_hold_steps=2)
+    config = PipelineConfig(**TINY, reward_hold_steps=2)
     dataset = demos_stage(RunPaths(tiny_run), config)
     ensemble = reward_stage(RunPaths(tiny_run), config)
     assert make_env(config, ensemble).hold_steps == 2
@@ -229,7 +233,7 @@ def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
     shared = tmp_path / "shared"
     shared.mkdir()
     (shared / "demos").symlink_to(tiny_run / "demos")
-    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_steps=3, reward_offset_weight=1.0)
+    config = PipelineConfig(**{**TINY, "reward_steps": 3}, reward_offset_weight=1.0)
     ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
     assert ensemble.arch.offset_outputs == 2
     saved = json.loads((shared / "reward_models" / "config.json").read_text())
@@ -246,7 +250,7 @@ def test_reward_stage_with_orientation_labels(tiny_run, tmp_path):
     shared = tmp_path / "shared"
     shared.mkdir()
     (shared / "demos").symlink_to(tiny_run / "demos")
-    config = PipelineConfig(env_id="PegInsertFixed-v0", reward_steps=3, reward_offset_weight=1.0,
+    config = PipelineConfig(**{**TINY, "reward_steps": 3}, reward_offset_weight=1.0,
                             reward_offset_orientation=True)  # fmt: skip
     ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
     assert ensemble.arch.offset_outputs == 4
@@ -278,3 +282,17 @@ def test_main_job_refuses_bad_reward_settings_before_it_starts(bad, named, tmp_p
         peg_demo.main(["--out", str(tmp_path / "run"), *bad])
     assert named in capsys.readouterr().err
     assert not (tmp_path / "run").exists()  # nothing collected, nothing written
+
+
+@pytest.mark.parametrize(
+    "change, named",
+    [({"positive": 4}, "positive=3"), ({"seed": 1}, "seed=0"),
+     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 1.0}, "offset_weight=0")],
+)  # fmt: skip
+def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named):
+    config = PipelineConfig(**{**TINY, **change})
+    before = sorted(p.name for p in tiny_run.rglob("*"))
+    with pytest.raises(ValueError, match=named):
+        demos_stage(RunPaths(tiny_run), config)
+        reward_stage(RunPaths(tiny_run), config)
+    assert sorted(p.name for p in tiny_run.rglob("*")) == before  # nothing lost or added
