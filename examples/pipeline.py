@@ -139,8 +139,8 @@ def log(message: str) -> None:
 def refuse_other_settings(folder: Path, made: dict[str, Any], wanted: dict[str, Any]) -> None:
     """Demos or classifiers already in a run folder, made with other settings than the run
     asks for, are refused: reusing them would quietly mix two runs. Settings the folder does not
-    record (made by older code) are not compared."""
-    differ = {k: (made[k], v) for k, v in wanted.items() if k in made and made[k] != v}
+    record (absent or None: made by older code) are not compared."""
+    differ = {k: (made[k], v) for k, v in wanted.items() if made.get(k) not in (None, v)}
     if differ:
         said = ", ".join(f"{k}={was!r} (this run: {now!r})" for k, (was, now) in differ.items())
         raise ValueError(
@@ -179,15 +179,17 @@ def reward_stage(paths: RunPaths, config: PipelineConfig):
     out = paths.reward_models
     if (out / "config.json").exists():
         training = _recorded(out / "config.json").get("training", {})
-        made = {"reward_steps": training.get("steps")}
-        if "loss" in training and "arch" in training:
-            made["reward_offset_weight"] = training["loss"].get("offset", 0.0)
+        loss, arch = training.get("loss"), training.get("arch")
+        made = {
+            "reward_steps": training.get("steps"),
+            "reward_offset_weight": loss.get("offset", 0.0) if loss else None,
             # an offset head with more than the offset's 2 outputs holds the orientation too
-            made["reward_offset_orientation"] = training["arch"].get("offset_outputs", 0) > 2
+            "reward_offset_orientation": arch.get("offset_outputs", 0) > 2 if arch else None,
+        }
         wanted = {"reward_steps": config.reward_steps,
                   "reward_offset_weight": config.reward_offset_weight,
                   "reward_offset_orientation": config.reward_offset_orientation}  # fmt: skip
-        refuse_other_settings(out, {k: v for k, v in made.items() if v is not None}, wanted)
+        refuse_other_settings(out, made, wanted)
     else:
         log(f"training the two reward classifiers ({config.reward_steps} steps each)")
         data = load_data(str(paths.demos))
