@@ -193,3 +193,35 @@ def test_headless_rendering_needs_no_settings_even_after_importing_mujoco_first(
     environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
     result = subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True)
     assert result.returncode == 0, result.stderr.decode()[-2000:]
+
+
+def _wrist_frames(env, steps: int = 3) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=1)
+    frames = [obs["image"]]
+    for _ in range(steps):
+        frames.append(env.step(np.full(7, 0.05))[0]["image"])
+    return frames
+
+
+@pytest.mark.parametrize("drop", ["close", "garbage"])
+def test_closing_one_env_leaves_another_envs_camera_intact(drop):
+    """A training env keeps its wrist frames while an evaluation env beside it is closed, or
+    dropped without close(): each renderer frees its buffers in its own GL context."""
+    import gc
+
+    alone = gym.make("ClipInsertFixed-v0")
+    expected = _wrist_frames(alone)
+    alone.close()
+    evaluation = gym.make("ClipInsertFixed-v0")
+    evaluation.reset(seed=0)
+    training = gym.make("ClipInsertFixed-v0")
+    training.reset(seed=1)  # its renderer exists, and is current, when the other one goes
+    if drop == "close":
+        evaluation.close()
+    else:
+        del evaluation
+        gc.collect()
+    frames = _wrist_frames(training)
+    training.close()
+    for k, (got, want) in enumerate(zip(frames, expected, strict=True)):
+        np.testing.assert_array_equal(got, want, err_msg=f"frame {k}")

@@ -58,9 +58,21 @@ class CameraRenderer:
         return np.flipud(self._pixels).copy()
 
     def close(self) -> None:
+        # OpenGL frees objects by id in whichever context is current, and every context numbers
+        # its objects alike: freed under another renderer's context, this one's buffers would
+        # delete that renderer's, whose frames would then come out wrong. So free in our own.
         if self._mjr is not None:
-            self._mjr.free()
+            if self._context is not None:
+                with self._context.as_current():
+                    self._mjr.free()
+            else:
+                self._mjr.free()
             self._mjr = None
         if self._context is not None:
             self._context.free()
             self._context = None
+
+    def __del__(self) -> None:
+        # An env dropped without close() must not free its buffers under another's context.
+        if getattr(self, "_mjr", None) is not None:
+            self.close()
