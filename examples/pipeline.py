@@ -336,13 +336,16 @@ def agent_stage(
         ("resuming" if resume else "training") + f" EDRIAD for {agent.total_env_steps} env steps "
         f"({agent.pretrain_updates} pretraining updates, {agent.updates_per_step} per step)"
     )
-    trainer = edriad_agent.Trainer(env, agent, None if resume else demos, out, resume=resume)
-    env.resume_at(trainer.episodes)
-    if not resume:
-        # Keep the pretrained start, to show how far interaction takes the policy from it.
-        trainer.pretrain()
-        edriad_agent.save_checkpoint(out / PRETRAINED_NAME, trainer.state_dict())
-    return trainer.train(on_episode_end)
+    try:
+        trainer = edriad_agent.Trainer(env, agent, None if resume else demos, out, resume=resume)
+        env.resume_at(trainer.episodes)
+        if not resume:
+            # Keep the pretrained start, to show how far interaction takes the policy from it.
+            trainer.pretrain()
+            edriad_agent.save_checkpoint(out / PRETRAINED_NAME, trainer.state_dict())
+        return trainer.train(on_episode_end)
+    finally:
+        env.close()
 
 
 def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset) -> dict[str, Any]:
