@@ -159,6 +159,9 @@ def test_out_of_range_actions_are_clipped(env_id):
         ({"pan_range": (0.2, -0.2)}, "pan_range"),
         ({"tilt_range": (0.05, -0.05)}, "tilt_range"),
         ({"compliance": -1.0}, "compliance"),
+        ({"render_width": 0}, "render_width"),
+        ({"render_height": 240.5}, "render_height"),
+        ({"image_size": -128}, "image_size"),
     ],
 )
 @pytest.mark.parametrize("env_id", FIXED_IDS)
@@ -175,6 +178,16 @@ def test_rgb_array_render(env_id):
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
     assert frame.std() > 5
     env.close()
+
+
+def test_rgb_array_render_larger_than_the_default_frame_is_drawn_whole():
+    env = gym.make("PegInsertFixed-v0", render_mode="rgb_array", use_camera=False,
+                   render_width=1280, render_height=720)  # fmt: skip
+    env.reset(seed=0)
+    frame = env.render()
+    env.close()
+    assert frame.shape == (720, 1280, 3)
+    assert frame[:, 1000:].std() > 5 and frame[600:].std() > 5  # beyond 640x480 too
 
 
 def test_headless_rendering_needs_no_settings_even_after_importing_mujoco_first():
@@ -195,33 +208,36 @@ def test_headless_rendering_needs_no_settings_even_after_importing_mujoco_first(
     assert result.returncode == 0, result.stderr.decode()[-2000:]
 
 
-def _wrist_frames(env, steps: int = 3) -> list[np.ndarray]:
+def _frames(env, steps: int = 3) -> list[np.ndarray]:
+    """The wrist camera's and the scene camera's frames of a few steps."""
     obs, _ = env.reset(seed=1)
-    frames = [obs["image"]]
+    frames = [obs["image"], env.render()]
     for _ in range(steps):
-        frames.append(env.step(np.full(7, 0.05))[0]["image"])
+        frames += [env.step(np.full(7, 0.05))[0]["image"], env.render()]
     return frames
 
 
 @pytest.mark.parametrize("drop", ["close", "garbage"])
-def test_closing_one_env_leaves_another_envs_camera_intact(drop):
-    """A training env keeps its wrist frames while an evaluation env beside it is closed, or
-    dropped without close(): each renderer frees its buffers in its own GL context."""
+def test_closing_one_env_leaves_another_envs_cameras_intact(drop):
+    """A training env keeps its frames while an evaluation env beside it is closed, or dropped
+    without close(): each renderer frees its buffers in its own GL context."""
     import gc
 
-    alone = gym.make("ClipInsertFixed-v0")
-    expected = _wrist_frames(alone)
+    kwargs = {"render_mode": "rgb_array", "render_width": 160, "render_height": 120}
+    alone = gym.make("ClipInsertFixed-v0", **kwargs)
+    expected = _frames(alone)
     alone.close()
-    evaluation = gym.make("ClipInsertFixed-v0")
+    evaluation = gym.make("ClipInsertFixed-v0", **kwargs)
     evaluation.reset(seed=0)
-    training = gym.make("ClipInsertFixed-v0")
+    evaluation.render()
+    training = gym.make("ClipInsertFixed-v0", **kwargs)
     training.reset(seed=1)  # its renderer exists, and is current, when the other one goes
     if drop == "close":
         evaluation.close()
     else:
         del evaluation
         gc.collect()
-    frames = _wrist_frames(training)
+    frames = _frames(training)
     training.close()
     for k, (got, want) in enumerate(zip(frames, expected, strict=True)):
         np.testing.assert_array_equal(got, want, err_msg=f"frame {k}")

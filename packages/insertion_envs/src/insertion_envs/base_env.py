@@ -84,6 +84,12 @@ class InsertionEnv(gym.Env, EzPickle):
                 raise ValueError(f"{name} must be (low, high) with low <= high, got {(lo, hi)}")
         if compliance < 0:
             raise ValueError(f"compliance must be >= 0, got {compliance}")
+        for name, size in (
+            ("render_width", render_width), ("render_height", render_height),
+            ("image_size", image_size),
+        ):  # fmt: skip
+            if int(size) != size or size < 1:
+                raise ValueError(f"{name} must be a positive integer, got {size!r}")
         self.pan_range = tuple(float(x) for x in pan_range)
         self.tilt_range = tuple(float(x) for x in tilt_range)
         self.compliance = float(compliance)
@@ -95,7 +101,11 @@ class InsertionEnv(gym.Env, EzPickle):
         self.terminate_on_success = bool(terminate_on_success)
         self.render_mode = render_mode
 
-        self.scene_config = dataclasses.replace(self.scene, timestep=timestep)
+        width, height = self.scene.offscreen_size
+        offscreen = (max(width, render_width, image_size), max(height, render_height, image_size))
+        self.scene_config = dataclasses.replace(
+            self.scene, timestep=timestep, offscreen_size=offscreen
+        )
         self.model = _compiled_model(type(self), self.scene_config)
         self.data = mujoco.MjData(self.model)
         self.pan_tilt: PanTilt = self.scene_config.pan_tilt
@@ -126,7 +136,8 @@ class InsertionEnv(gym.Env, EzPickle):
 
         self.socket_pose = {"pan": 0.0, "tilt": 0.0}
         self._camera_renderer: CameraRenderer | None = None
-        self._viewer = None
+        self._scene_renderer: CameraRenderer | None = None  # render_mode="rgb_array"
+        self._viewer = None  # render_mode="human": MuJoCo's window
         self._render_size = (render_width, render_height)
         self._needs_reset = True
         self._last_obs: dict[str, np.ndarray] | None = None
@@ -217,10 +228,18 @@ class InsertionEnv(gym.Env, EzPickle):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to the env.")
             return None
+        width, height = self._render_size
+        if self.render_mode == "rgb_array":
+            # Our own renderer, as the wrist camera's: it draws in its own GL context, so envs
+            # side by side (and this env's wrist camera) never draw into each other's buffers.
+            if self._scene_renderer is None:
+                self._scene_renderer = CameraRenderer(
+                    self.model, "scene", width, height, SCENE_CAMERA_GROUPS
+                )
+            return self._scene_renderer.render(self.data)
         if self._viewer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
-            width, height = self._render_size
             self._viewer = MujocoRenderer(
                 self.model, self.data, camera_name="scene", width=width, height=height
             )
@@ -230,9 +249,10 @@ class InsertionEnv(gym.Env, EzPickle):
         return self._viewer.render(self.render_mode)
 
     def close(self):
-        if self._camera_renderer is not None:
-            self._camera_renderer.close()
-            self._camera_renderer = None
+        for renderer in (self._camera_renderer, self._scene_renderer):
+            if renderer is not None:
+                renderer.close()
+        self._camera_renderer = self._scene_renderer = None
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None

@@ -71,6 +71,9 @@ class SceneConfig:
     pan_tilt: PanTilt = field(default_factory=PanTilt)
     camera: WristCamera = field(default_factory=WristCamera)
     timestep: float = 0.001
+    #: The largest frame (width, height) any camera of the model renders: every renderer of the
+    #: model allocates an offscreen buffer of this size, and draws nothing beyond it.
+    offscreen_size: tuple[int, int] = (640, 480)
 
 
 def look_at_quat(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -96,8 +99,7 @@ def _add_world(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     spec.visual.quality.numslices = 16  # cylinders: 16 facets are plenty at 128x128
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = config.offscreen_size
     spec.stat.center = [0.35, 0.0, 0.25]
     spec.stat.extent = 0.9
 
