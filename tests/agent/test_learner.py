@@ -157,6 +157,23 @@ def test_pretraining_on_demos_fits_demo_actions():
     assert last < 0.7 * first
 
 
+def test_pretraining_trains_the_actor_as_behaviour_cloning_does():
+    """Before interaction (S = 0) the actor-critic term's ramp is 0 and L_BC's weight is 1, so
+    the pretrained actor is the BC baseline's: a pretrained start's evaluation is BC's."""
+    rb = make_replay(expert=1.0)
+    edriad, bc = make_learner(), make_learner(bc_only=True)
+    for learner in (edriad, bc):
+        rng = np.random.default_rng(3)
+        for _ in range(20):
+            learner.update(rb.sample(64, rng), 0)
+    assert any(
+        (p != q).any()
+        for p, q in zip(bc.actor.parameters(), make_learner().actor.parameters(), strict=True)
+    )
+    for p, q in zip(edriad.actor.parameters(), bc.actor.parameters(), strict=True):
+        torch.testing.assert_close(p, q)
+
+
 def test_plain_td_and_bc_only_variants_update():
     for changes in ({"distributional": False}, {"bc_only": True}):
         learner = make_learner(**changes)
