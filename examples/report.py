@@ -44,20 +44,23 @@ def insertion_gif(paths: RunPaths, config: PipelineConfig, ensemble, tries: int 
     import edriad_agent
 
     env = make_env(config, ensemble, render_mode="rgb_array", render_width=320, render_height=240)
-    policy = edriad_agent.load_policy(paths.agent, env)
-    for i in range(tries):
-        obs, _ = env.reset(seed=20_000 + i)
-        frames, done, success = [env.render()], False, False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            frames.append(env.render())
-            success = success or info["is_success"]
-            done = terminated or truncated
-        if success:
-            path = paths.root / "insertion.gif"
-            iio.imwrite(path, np.stack(frames), duration=200, loop=0)
-            return path
-    return None
+    try:
+        policy = edriad_agent.load_policy(paths.agent, env)
+        for i in range(tries):
+            obs, _ = env.reset(seed=20_000 + i)
+            frames, done, success = [env.render()], False, False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(policy(obs))
+                frames.append(env.render())
+                success = success or info["is_success"]
+                done = terminated or truncated
+            if success:
+                path = paths.root / "insertion.gif"
+                iio.imwrite(path, np.stack(frames), duration=200, loop=0)
+                return path
+        return None
+    finally:
+        env.close()
 
 
 def updates_clause(evaluation: dict) -> str:
