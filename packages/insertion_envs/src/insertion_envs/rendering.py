@@ -61,11 +61,8 @@ class CameraRenderer:
         # OpenGL frees objects by id in whichever context is current, and every context numbers
         # its objects alike: freed under another renderer's context, this one's buffers would
         # delete that renderer's, whose frames would then come out wrong. So free in our own.
-        if self._mjr is not None:
-            if self._context is not None:
-                with self._context.as_current():
-                    self._mjr.free()
-            else:
+        if self._mjr is not None:  # made after the context, and freed before it
+            with self._context.as_current():
                 self._mjr.free()
             self._mjr = None
         if self._context is not None:
