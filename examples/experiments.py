@@ -147,6 +147,9 @@ CLIP_HELD_REWARD = {
     "reward_hold_steps": 3,
     "agent_overrides": {"critic_layer_norm": True},
 }
+#: The clip headline's setting (the eighth clip run): the held reward on classifiers that also
+#: learn the clip's offset from the holes and its orientation against the housing.
+CLIP_HEADLINE = {**CLIP_HELD_REWARD, "reward_offset_weight": 1.0, "reward_offset_orientation": True}
 
 #: The 4000 first steps of the protocol on the fixed peg socket, joint state only, rewarded by
 #: the ground truth: no perception between the agent and the task.
@@ -266,11 +269,7 @@ EXPERIMENTS = {
                 **CLIP_HELD_REWARD,
                 "reward_offset_weight": 1.0,
             },
-            critic_layer_norm_reward2000_hold3_offset_orientation={
-                **CLIP_HELD_REWARD,
-                "reward_offset_weight": 1.0,
-                "reward_offset_orientation": True,
-            },
+            critic_layer_norm_reward2000_hold3_offset_orientation=CLIP_HEADLINE,
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
@@ -426,8 +425,11 @@ EXPERIMENTS = {
         _grid(
             edriad=_CLIP_LONG,
             critic_layer_norm_bfloat16={**_CLIP_LONG, "agent_overrides": LAYER_NORM_BF16},
+            critic_layer_norm_reward2000_hold3_offset_orientation={**CLIP_HEADLINE, **_CLIP_LONG},
         ),
-        "The long clip run: 30000 steps (paper: keeps improving, 98 %), with the paper's agent "
-        "and with the LayerNorm critic (bfloat16 updates) that does not collapse.",
+        "The long clip run: 30000 steps (paper: keeps improving, 98 %), with the paper's agent, "
+        "with the LayerNorm critic (bfloat16 updates) that does not collapse, and in the clip "
+        "headline's setting (the schedule depends on the env steps alone, so its first 6000 "
+        "steps are the headline's protocol, and a headline trial's checkpoint can go on).",
     ),
 }
