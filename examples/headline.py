@@ -6,6 +6,9 @@ them and ``docs/RESULTS.md`` tabulates them.
     python examples/headline.py runs/a/peg_random_layer_norm runs/b/peg_random_layer_norm \\
         --variant critic_layer_norm --command "..."
 
+    python examples/headline.py docs/runs/clip_random_ramps/hold3_offset_orientation-seed{0,1,2,3} \
+        --variant critic_layer_norm_reward2000_hold3_offset_orientation --command "..."
+
 Reads every trial of the experiment (``trials/<variant>-seed<k>/``: ``result.json`` and
 ``agent/metrics.csv``), of one or more storages of it (seeds run at different times), of one
 variant (``--variant``, needed where the trials hold several), groups them by env id, and for
@@ -18,6 +21,12 @@ pretrained policy, the learned policy's mean insertion time and the demonstrator
 training episodes the visual reward rewarded (and of those, how many had the plug truly in).
 Only finished trials (those with a ``result.json``) count; the seeds and env steps written are
 the ones found, never the protocol's.
+
+A trial folder can also be named itself, as ``docs/runs`` keeps them once a storage is gone:
+``agent/metrics.csv`` (with ``episode_ends.csv`` where the run predates
+``charts/episode_finished``) beside ``result.json``, or the pipeline's ``evaluation.json``, which
+is the same less ``total_reward``. Such a folder is taken as it is, not filtered by variant; its
+name may shorten the variant's, so ``--variant``, when given, is the variant written for it.
 """
 
 from __future__ import annotations
@@ -72,20 +81,40 @@ def final_success_rate(metrics: dict[str, np.ndarray], metrics_path: Path) -> fl
     return tracker.success_rate
 
 
-def trial_summary(trial_dir: Path) -> dict[str, Any] | None:
-    """One finished trial's figures, or None if it has not finished."""
-    result_file = trial_dir / "result.json"
-    if not result_file.is_file():
+def _result_file(trial_dir: Path) -> Path | None:
+    """The trial's result: Tune's ``result.json``, or the pipeline's ``evaluation.json`` in a
+    committed copy of the trial."""
+    for name in ("result.json", "evaluation.json"):
+        if (trial_dir / name).is_file():
+            return trial_dir / name
+    return None
+
+
+def _is_trial(path: Path) -> bool:
+    return (path / "agent" / "metrics.csv").is_file() and not (path / "trials").is_dir()
+
+
+def trial_summary(trial_dir: Path, variant: str | None = None) -> dict[str, Any] | None:
+    """One finished trial's figures, or None if it has not finished. ``variant`` names the
+    trial's variant where its folder name does not."""
+    result_file = _result_file(trial_dir)
+    if result_file is None:
         return None
-    result = json.loads(result_file.read_text())
+    try:
+        result = json.loads(result_file.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{result_file}: not valid JSON ({err})") from err
     metrics_path = trial_dir / "agent" / "metrics.csv"
     metrics = read_metrics(metrics_path)
     if not len(metrics["env_steps"]):
         raise ValueError(f"{trial_dir}: finished, but agent/metrics.csv has no rows")
     rewarded = metrics["charts/episode_return"] > 0
     inserted = metrics["charts/episode_success"] > 0
+    seed = trial_dir.name.rsplit("-seed", 1)[-1]
     return {
-        "trial": trial_dir.name,
+        # the trial's name in its experiment, which a copy's folder name may shorten
+        "trial": f"{variant}-seed{seed}" if variant else trial_dir.name,
+        "variant": variant or trial_variant(trial_dir.name),
         "env_id": result["env_id"],
         "env_steps": int(metrics["env_steps"][-1]),
         "training_episodes": len(rewarded),
@@ -106,25 +135,34 @@ def headline(
     experiment_dirs: Path | list[Path], command: str, variant: str | None = None
 ) -> dict[str, dict[str, Any]]:
     """Env id -> headline entry, over the finished trials of the experiment folders (of one
-    variant: ``variant``, or the only one they hold)."""
+    variant: ``variant``, or the only one they hold) and of the trial folders named directly."""
     dirs = [experiment_dirs] if isinstance(experiment_dirs, Path) else experiment_dirs
-    trials = sorted(t for d in dirs for t in (d / "trials").glob("*"))
-    if not trials:
-        raise FileNotFoundError(f"no trials under {', '.join(str(d / 'trials') for d in dirs)}")
+    named = [d for d in dirs if _is_trial(d)]
+    experiments = [d for d in dirs if d not in named]
+    trials = sorted(t for d in experiments for t in (d / "trials").glob("*"))
+    if not trials and not named:
+        raise FileNotFoundError(
+            f"no trials under {', '.join(str(d / 'trials') for d in experiments)}"
+        )
     variants = sorted({trial_variant(t.name) for t in trials})
     if variant is None and len(variants) > 1:
         raise ValueError(f"the trials are of several variants {variants}: choose one (--variant)")
-    if variant is not None:
+    if variant is not None and trials:
         if variant not in variants:
             raise ValueError(f"no trial of variant {variant!r}; have {variants}")
         trials = [t for t in trials if trial_variant(t.name) == variant]
-    names = [t.name for t in trials]
+    # a named trial folder's variant: the one asked for, else its name's
+    chosen = [(t, None) for t in trials] + [(t, variant) for t in sorted(named)]
+    mixed = sorted({label or trial_variant(t.name) for t, label in chosen})
+    if len(mixed) > 1:
+        raise ValueError(f"the trials are of several variants {mixed}: choose one (--variant)")
+    names = [t.name for t, _ in chosen]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ValueError(f"the same trials in several folders: {repeated}")
     by_env: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for trial_dir in trials:
-        summary = trial_summary(trial_dir)
+    for trial_dir, label in chosen:
+        summary = trial_summary(trial_dir, label)
         if summary is not None:
             by_env[summary["env_id"]].append(summary)
     if not by_env:
@@ -150,7 +188,7 @@ def headline(
             "visually_rewarded_and_inserted": sum(
                 r["visually_rewarded_and_inserted"] for r in runs
             ),
-            "variant": trial_variant(runs[0]["trial"]),
+            "variant": runs[0]["variant"],
             "trials": [r["trial"] for r in runs],
             "date": datetime.date.today().isoformat(),
             "command": command,
@@ -180,7 +218,13 @@ def markdown_rows(entries: dict[str, dict[str, Any]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("experiment_dirs", type=Path, nargs="+", help="<storage>/<experiment>")
+    parser.add_argument(
+        "experiment_dirs",
+        type=Path,
+        nargs="+",
+        help="<storage>/<experiment>, or a trial folder (<storage>/<experiment>/trials/<trial>, "
+        "or its copy in docs/runs)",
+    )
     parser.add_argument("--variant", help="the variant to report (trials <variant>-seed<k>)")
     parser.add_argument("--command", required=True, help="the command(s) that ran the trials")
     parser.add_argument("--out", type=Path, default=HEADLINE, help="JSON file to update")

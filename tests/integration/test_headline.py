@@ -101,3 +101,28 @@ def test_headline_joins_storages_of_one_variant(tmp_path):
     _trial(later, "ln-seed0", [1], _result(0.5, 4.0))
     with pytest.raises(ValueError, match="same trials in several folders"):
         headline.headline([first, later], command="x", variant="ln")
+
+
+def test_headline_reads_committed_copies_of_trials(tmp_path):
+    """A trial folder kept in docs/runs (evaluation.json, a shortened name) counts as its
+    experiment's trial, under the variant asked for."""
+    copies = []
+    for seed, success in ((0, [1, 1]), (1, [1, 0])):
+        agent = _trial(tmp_path, f"short-seed{seed}", success, None)
+        (agent.parent / "evaluation.json").write_text(json.dumps(_result(0.8, 3.0)))
+        copies.append(agent.parent)
+    entry = headline.headline(copies, command="x", variant="critic_ln")["PegInsertRandom-v0"]
+    assert entry["trials"] == ["critic_ln-seed0", "critic_ln-seed1"]
+    assert entry["variant"] == "critic_ln"
+    assert entry["success_rate_last500"] == pytest.approx(0.75)
+    assert headline.headline(copies, command="x")["PegInsertRandom-v0"]["variant"] == "short"
+    (copies[0] / "evaluation.json").write_text("{not json")
+    with pytest.raises(ValueError, match="evaluation.json: not valid JSON"):
+        headline.headline(copies, command="x")
+
+
+def test_named_trial_folders_of_several_variants_are_refused(tmp_path):
+    a = _trial(tmp_path, "ln-seed0", [1], _result(0.9, 3.0)).parent
+    b = _trial(tmp_path, "edriad-seed1", [1], _result(0.9, 3.0)).parent
+    with pytest.raises(ValueError, match="several variants"):
+        headline.headline([a, b], command="x")
