@@ -2,18 +2,20 @@
 PegInsertRandom-v0 with the visual reward -> ground-truth evaluation -> a short report.
 
 The agent uses the paper's hyperparameters with a shortened schedule so that the whole job fits
-in half an hour on a 2-core CPU: 2500 environment steps (the paper: 6000), and where its
-learning updates run in float32, 20 updates after each step (the paper: 40). It has this
-task's exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD) and, not in
-the paper, a LayerNorm critic (with the paper's critic the agent collapses after ~1000 steps:
-docs/RESULTS.md). Its updates run in bfloat16 where the CPU multiplies bfloat16 in hardware
-(``--precision auto``), else in float32, which takes 2.4x as long per update on a 2-core AVX2
-CPU as bfloat16 on one with AMX (docs/RESULTS.md, "The main job").
+in half an hour on a 2-core CPU: 2500 environment steps (the paper: 6000), and 20 updates after
+each step (the paper: 40) except where its updates run in bfloat16 on AMX. It has this task's
+exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD) and, not in the
+paper, a LayerNorm critic (with the paper's critic the agent collapses after ~1000 steps) and
+classifiers that also learn the plug's offset from the hole (``--reward-offset-weight 1``, as
+both headline runs; without it the visual reward paid for the plug on the socket's face in a
+run on an AVX512-BF16 CPU): docs/RESULTS.md, "The main job". Its updates run in bfloat16 where
+the CPU multiplies bfloat16 in hardware (``--precision auto``), else in float32.
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
         [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
+        [--reward-offset-weight W]
     .venv/bin/python examples/peg_demo.py --env ClipInsertRandom-v0 --reward-steps 2000 \
-        --reward-hold-steps 3 --reward-offset-weight 1 --reward-offset-orientation
+        --reward-hold-steps 3 --reward-offset-orientation
 
 (the second: the clip with its headline run's reward settings, none of them in the paper;
 docs/RESULTS.md, "The eighth clip run").
@@ -43,20 +45,22 @@ from pipeline import (  # noqa: E402
 from report import insertion_gif, learning_curve, write_report  # noqa: E402
 
 import edriad_agent  # noqa: E402
-from edriad_agent.runtime import update_precision  # noqa: E402
+from edriad_agent.runtime import amx, update_precision  # noqa: E402
 
-#: Updates per env step of the paper preset when they run in float32. On a 2-core AVX2 CPU the
-#: agent's 2500 steps took 17.2 min with 20 (docs/RESULTS.md, "The main job"), nearly all of it
-#: in the updates: the paper's 40 would about double that and take the job past half an hour.
-FLOAT32_UPDATES_PER_STEP = 20
+#: Updates per env step of the paper preset except where they run in bfloat16 on AMX. An update
+#: took 8.9 ms there, 12.7 ms in bfloat16 on an AVX512-BF16 CPU and 21-22 ms in float32
+#: (benchmarks/learner_speed.py). On a 2-core AVX2 CPU the agent's 2500 steps took 17.2 min with
+#: 20; with the paper's 40 they took 25-31 min on the AVX512-BF16 CPU, the job past half an hour
+#: (docs/RESULTS.md, "The main job").
+REDUCED_UPDATES_PER_STEP = 20
 
 
-def default_updates_per_step(preset_name: str, precision: str) -> int:
+def default_updates_per_step(preset_name: str, precision: str, amx: bool) -> int:
     """The main job's updates per env step: the preset's, halved to fit the half hour where the
-    paper's networks are updated in float32."""
+    paper's networks are updated more slowly than in bfloat16 on AMX."""
     preset = edriad_agent.PRESETS[preset_name]()
-    if preset_name == "paper" and precision == "float32":
-        return FLOAT32_UPDATES_PER_STEP
+    if preset_name == "paper" and not (precision == "bfloat16" and amx):
+        return REDUCED_UPDATES_PER_STEP
     return preset.updates_per_step
 
 
@@ -68,14 +72,15 @@ def argument_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--updates-per-step", type=int, default=None,
         help="learning updates after each env step (default: the paper preset's 40 in "
-        f"bfloat16, {FLOAT32_UPDATES_PER_STEP} in float32; another preset's own)",
+        f"bfloat16 on AMX, else {REDUCED_UPDATES_PER_STEP}; another preset's own)",
     )  # fmt: skip
     parser.add_argument("--positive", type=int, default=25)
     parser.add_argument("--negative", type=int, default=25)
     parser.add_argument("--reward-steps", type=int, default=1000)
     parser.add_argument(
-        "--reward-offset-weight", type=float, default=0.0,
-        help="not in the paper: the classifiers also learn the plug's offset from the hole",
+        "--reward-offset-weight", type=float, default=1.0,
+        help="not in the paper: the classifiers also learn the plug's offset from the hole, as "
+        "in both headline runs (0: the paper's classifiers)",
     )  # fmt: skip
     parser.add_argument(
         "--reward-offset-orientation", action="store_true",
@@ -115,7 +120,7 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     preset = edriad_agent.PRESETS[args.preset]()
     updates_per_step = args.updates_per_step
     if updates_per_step is None:
-        updates_per_step = default_updates_per_step(args.preset, precision)
+        updates_per_step = default_updates_per_step(args.preset, precision, amx())
     agent = dataclasses.replace(
         preset, total_env_steps=args.env_steps, updates_per_step=updates_per_step,
         noise_std=args.noise_std, critic_layer_norm=args.critic_layer_norm, precision=precision,

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from edriad_agent.runtime import native_bfloat16, set_torch_threads
+from edriad_agent.runtime import amx, native_bfloat16, set_torch_threads
 
 
 def test_zero_threads_follows_omp_num_threads(monkeypatch):
@@ -32,3 +32,4 @@ def test_native_bfloat16_agrees_with_the_cpu_flags():
         if line.startswith("flags"):
             flags |= set(line.split(":", 1)[1].split())
     assert native_bfloat16() == bool(flags & {"amx_tile", "avx512_bf16"})
+    assert amx() == ("amx_tile" in flags)

@@ -31,7 +31,13 @@ from reward_vision import held_rewards  # noqa: E402
 
 #: What ``tiny_run`` made its demos and classifiers with; the stages refuse to reuse them for
 #: other settings.
-TINY = {"env_id": "PegInsertFixed-v0", "positive": 3, "negative": 2, "reward_steps": 20}
+TINY = {
+    "env_id": "PegInsertFixed-v0",
+    "positive": 3,
+    "negative": 2,
+    "reward_steps": 20,
+    "reward_offset_weight": 1.0,  # the main job's default
+}
 
 
 @pytest.fixture(scope="module")
@@ -104,12 +110,13 @@ def test_evaluate_checkpoint_records_each_episode_end(tiny_run, tmp_path, capsys
         assert all(float(e["pan"]) == 0.0 for e in ends)  # the fixed socket
 
 
-def test_main_job_halves_the_papers_updates_per_step_in_float32():
+def test_main_job_keeps_the_papers_updates_per_step_only_in_bfloat16_on_amx():
     paper = edriad_agent.paper().updates_per_step
-    assert peg_demo.default_updates_per_step("paper", "bfloat16") == paper == 40
-    assert peg_demo.default_updates_per_step("paper", "float32") == paper // 2
+    assert peg_demo.default_updates_per_step("paper", "bfloat16", amx=True) == paper == 40
+    assert peg_demo.default_updates_per_step("paper", "bfloat16", amx=False) == paper // 2
+    assert peg_demo.default_updates_per_step("paper", "float32", amx=True) == paper // 2
     fast = edriad_agent.PRESETS["fast"]().updates_per_step
-    assert peg_demo.default_updates_per_step("fast", "float32") == fast
+    assert peg_demo.default_updates_per_step("fast", "float32", amx=False) == fast
 
 
 def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
@@ -227,22 +234,24 @@ def test_recorded_demos_give_the_classifiers_their_strategies(tiny_run):
     assert sorted(by_episode.values()) == sorted(["insert"] * 3 + ["miss_probe", "slide_on_face"])
 
 
-def test_reward_stage_with_the_offset_loss(tiny_run, tmp_path):
-    """With ``reward_offset_weight`` the classifiers get the offset head and the first one trains
-    its term on the demos' labels (the same demos; the paper's classifiers have neither)."""
-    shared = tmp_path / "shared"
-    shared.mkdir()
-    (shared / "demos").symlink_to(tiny_run / "demos")
-    config = PipelineConfig(**{**TINY, "reward_steps": 3}, reward_offset_weight=1.0)
-    ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
-    assert ensemble.arch.offset_outputs == 2
-    saved = json.loads((shared / "reward_models" / "config.json").read_text())
+def test_reward_stage_with_and_without_the_offset_loss(tiny_run, tmp_path):
+    """With ``reward_offset_weight`` (the main job's default) the classifiers get the offset head
+    and the first one trains its term on the demos' labels; with 0 they are the paper's."""
+    saved = json.loads((tiny_run / "reward_models" / "config.json").read_text())
+    assert saved["architecture"]["offset_outputs"] == 2
     assert saved["training"]["loss"]["offset"] == 1.0
     # the first model's features carry it; the second keeps the paper's loss and its veto
     assert saved["training"]["offset_models"] == [0]
     assert ["offset" in losses for losses in saved["final_losses"]] == [True, False]
-    plain = json.loads((tiny_run / "reward_models" / "config.json").read_text())
-    assert plain["architecture"]["offset_outputs"] == 0
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    (shared / "demos").symlink_to(tiny_run / "demos")
+    config = PipelineConfig(**{**TINY, "reward_steps": 3, "reward_offset_weight": 0.0})
+    ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
+    assert ensemble.arch.offset_outputs == 0
+    plain = json.loads((shared / "reward_models" / "config.json").read_text())
+    assert plain["training"]["loss"]["offset"] == 0.0
+    assert not any("offset" in losses for losses in plain["final_losses"])
 
 
 def test_reward_stage_with_orientation_labels(tiny_run, tmp_path):
@@ -250,8 +259,7 @@ def test_reward_stage_with_orientation_labels(tiny_run, tmp_path):
     shared = tmp_path / "shared"
     shared.mkdir()
     (shared / "demos").symlink_to(tiny_run / "demos")
-    config = PipelineConfig(**{**TINY, "reward_steps": 3}, reward_offset_weight=1.0,
-                            reward_offset_orientation=True)  # fmt: skip
+    config = PipelineConfig(**{**TINY, "reward_steps": 3}, reward_offset_orientation=True)
     ensemble = reward_stage(RunPaths(tmp_path / "run", shared=shared), config)
     assert ensemble.arch.offset_outputs == 4
     with pytest.raises(ValueError, match="set reward_offset_weight"):
@@ -268,12 +276,12 @@ def test_main_job_takes_the_clip_headlines_reward_settings():
         "ClipInsertRandom-v0", 2000, 3)  # fmt: skip
     assert config.reward_offset_weight == 1.0 and config.reward_offset_orientation
     default = peg_demo.pipeline_config(peg_demo.argument_parser().parse_args([]))
-    assert (default.reward_offset_weight, default.reward_hold_steps) == (0.0, 1)
+    assert (default.reward_offset_weight, default.reward_hold_steps) == (1.0, 1)
 
 
 @pytest.mark.parametrize(
     "bad, named",
-    [(["--reward-offset-orientation"], "reward_offset_weight"),
+    [(["--reward-offset-weight", "0", "--reward-offset-orientation"], "reward_offset_weight"),
      (["--reward-hold-steps", "0"], "hold_steps"),
      (["--reward-offset-weight", "-1"], "reward_offset_weight")],
 )  # fmt: skip
@@ -287,7 +295,7 @@ def test_main_job_refuses_bad_reward_settings_before_it_starts(bad, named, tmp_p
 @pytest.mark.parametrize(
     "change, named",
     [({"positive": 4}, "positive=3"), ({"seed": 1}, "seed=0"),
-     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 1.0}, "offset_weight=0")],
+     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 0.0}, "offset_weight=1")],
 )  # fmt: skip
 def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named):
     config = PipelineConfig(**{**TINY, **change})

@@ -63,6 +63,17 @@ def native_bfloat16() -> bool:
         return False
 
 
+def amx() -> bool:
+    """Whether this CPU has AMX tiles, where bfloat16 updates run fastest: an update of the
+    paper's networks took 8.9 ms there against 12.7 ms on a CPU with AVX512-BF16 alone
+    (``benchmarks/learner_speed.py``)."""
+    probe = getattr(getattr(torch, "cpu", None), "_is_amx_tile_supported", None)
+    try:
+        return bool(probe()) if probe is not None else False
+    except RuntimeError:  # pragma: no cover - a torch build without the probe
+        return False
+
+
 def update_precision(precision: str) -> str:
     """The precision the learning updates run in for the config's ``precision``: ``auto`` is
     bfloat16 where the CPU has it in hardware, else float32. Warns when bfloat16 is asked for
