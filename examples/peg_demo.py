@@ -55,11 +55,11 @@ from edriad_agent.runtime import amx, update_precision  # noqa: E402
 REDUCED_UPDATES_PER_STEP = 20
 
 
-def default_updates_per_step(preset_name: str, precision: str, amx: bool) -> int:
+def default_updates_per_step(preset_name: str, precision: str, on_amx: bool) -> int:
     """The main job's updates per env step: the preset's, halved to fit the half hour where the
     paper's networks are updated more slowly than in bfloat16 on AMX."""
     preset = edriad_agent.PRESETS[preset_name]()
-    if preset_name == "paper" and not (precision == "bfloat16" and amx):
+    if preset_name == "paper" and not (precision == "bfloat16" and on_amx):
         return REDUCED_UPDATES_PER_STEP
     return preset.updates_per_step
 

@@ -112,11 +112,11 @@ def test_evaluate_checkpoint_records_each_episode_end(tiny_run, tmp_path, capsys
 
 def test_main_job_keeps_the_papers_updates_per_step_only_in_bfloat16_on_amx():
     paper = edriad_agent.paper().updates_per_step
-    assert peg_demo.default_updates_per_step("paper", "bfloat16", amx=True) == paper == 40
-    assert peg_demo.default_updates_per_step("paper", "bfloat16", amx=False) == paper // 2
-    assert peg_demo.default_updates_per_step("paper", "float32", amx=True) == paper // 2
+    assert peg_demo.default_updates_per_step("paper", "bfloat16", on_amx=True) == paper == 40
+    assert peg_demo.default_updates_per_step("paper", "bfloat16", on_amx=False) == paper // 2
+    assert peg_demo.default_updates_per_step("paper", "float32", on_amx=True) == paper // 2
     fast = edriad_agent.PRESETS["fast"]().updates_per_step
-    assert peg_demo.default_updates_per_step("fast", "float32", amx=False) == fast
+    assert peg_demo.default_updates_per_step("fast", "float32", on_amx=False) == fast
 
 
 def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
