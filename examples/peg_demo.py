@@ -48,10 +48,10 @@ import edriad_agent  # noqa: E402
 from edriad_agent.runtime import amx, update_precision  # noqa: E402
 
 #: Updates per env step of the paper preset except where they run in bfloat16 on AMX. An update
-#: took 8.9 ms there, 12.7 ms in bfloat16 on an AVX512-BF16 CPU and 21-22 ms in float32
-#: (benchmarks/learner_speed.py). On a 2-core AVX2 CPU the agent's 2500 steps took 17.2 min with
-#: 20; with the paper's 40 they took 25-31 min on the AVX512-BF16 CPU, the job past half an hour
-#: (docs/RESULTS.md, "The main job").
+#: of its LayerNorm critic's agent took 8.9 ms there, 13.7 ms in bfloat16 on an AVX512-BF16 CPU
+#: and 21.6-22.2 ms in float32 (benchmarks/learner_speed.py). On a 2-core AVX2 CPU the agent's
+#: 2500 steps took 17.2 min with 20; with the paper's 40 they took 25-31 min on the AVX512-BF16
+#: CPU, the job past half an hour (docs/RESULTS.md, "The main job").
 REDUCED_UPDATES_PER_STEP = 20
 
 

@@ -51,27 +51,28 @@ def tune_cpu_allocator() -> bool:
     return ok
 
 
+def _cpu_probe(name: str) -> bool:
+    """One of torch's CPU feature probes (``torch.cpu._is_amx_tile_supported`` and the like);
+    False where this torch build lacks it."""
+    probe = getattr(getattr(torch, "cpu", None), name, None)
+    try:
+        return bool(probe()) if probe is not None else False
+    except RuntimeError:  # pragma: no cover - a torch build whose probe cannot run
+        return False
+
+
 def native_bfloat16() -> bool:
     """Whether this CPU multiplies bfloat16 matrices in hardware (AMX or AVX512-BF16), where
     ``precision="bfloat16"`` makes the learning updates faster; elsewhere it is emulated and
     slower than float32."""
-    cpu = getattr(torch, "cpu", None)
-    checks = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
-    try:
-        return any(bool(getattr(cpu, name)()) for name in checks if hasattr(cpu, name))
-    except RuntimeError:  # pragma: no cover - a torch build without these probes
-        return False
+    return amx() or _cpu_probe("_is_avx512_bf16_supported")
 
 
 def amx() -> bool:
     """Whether this CPU has AMX tiles, where bfloat16 updates run fastest: an update of the
-    paper's networks took 8.9 ms there against 12.7 ms on a CPU with AVX512-BF16 alone
+    LayerNorm critic's agent took 8.9 ms there against 13.7 ms on a CPU with AVX512-BF16 alone
     (``benchmarks/learner_speed.py``)."""
-    probe = getattr(getattr(torch, "cpu", None), "_is_amx_tile_supported", None)
-    try:
-        return bool(probe()) if probe is not None else False
-    except RuntimeError:  # pragma: no cover - a torch build without the probe
-        return False
+    return _cpu_probe("_is_amx_tile_supported")
 
 
 def update_precision(precision: str) -> str:
