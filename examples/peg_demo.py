@@ -8,12 +8,15 @@ exploration noise (the paper gives none; see pipeline.INSERTION_NOISE_STD) and, 
 paper, a LayerNorm critic (with the paper's critic the agent collapses after ~1000 steps) and
 classifiers that also learn the plug's offset from the hole (``--reward-offset-weight 1``, as
 both headline runs; without it the visual reward paid for the plug on the socket's face in a
-run on an AVX512-BF16 CPU): docs/RESULTS.md, "The main job". Its updates run in bfloat16 where
-the CPU multiplies bfloat16 in hardware (``--precision auto``), else in float32.
+run on an AVX512-BF16 CPU), and it deploys a moving average of the actor's weights over the last
+~250 env steps rather than the final actor (``--policy-average-steps``; the final actors of its
+runs on that CPU swung between 0.40 and 0.98 greedy): docs/RESULTS.md, "The main job". Its
+updates run in bfloat16 where the CPU multiplies bfloat16 in hardware (``--precision auto``),
+else in float32.
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
         [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
-        [--reward-offset-weight W]
+        [--reward-offset-weight W] [--policy-average-steps N]
     .venv/bin/python examples/peg_demo.py --env ClipInsertRandom-v0 --reward-steps 2000 \
         --reward-hold-steps 3 --reward-offset-orientation
 
@@ -53,6 +56,12 @@ from edriad_agent.runtime import amx, update_precision  # noqa: E402
 #: 2500 steps took 17.2 min with 20; with the paper's 40 they took 25-31 min on the AVX512-BF16
 #: CPU, the job past half an hour (docs/RESULTS.md, "The main job").
 REDUCED_UPDATES_PER_STEP = 20
+
+#: Horizon (env steps) of the weight average the main job deploys. Its three runs' final actors
+#: scored 0.40, 0.98, 0.74 greedy; the mean of each final actor's weights with its own of ~500
+#: steps before, 0.66, 0.94, 0.98 (docs/RESULTS.md, "The main job"): an average of about that
+#: age.
+POLICY_AVERAGE_ENV_STEPS = 250
 
 
 def default_updates_per_step(preset_name: str, precision: str, on_amx: bool) -> int:
@@ -107,6 +116,11 @@ def argument_parser() -> argparse.ArgumentParser:
         "--no-critic-layer-norm for the paper's critic",
     )  # fmt: skip
     parser.add_argument(
+        "--policy-average-steps", type=int, default=POLICY_AVERAGE_ENV_STEPS,
+        help="not in the paper: the deployed policy is a moving average of the actor's weights "
+        "over this many env steps (0: the final actor itself)",
+    )  # fmt: skip
+    parser.add_argument(
         "--precision", choices=("auto", "float32", "bfloat16"), default="auto",
         help="of the learning updates; auto: bfloat16 where the CPU has AMX or AVX512-BF16",
     )  # fmt: skip
@@ -124,6 +138,7 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     agent = dataclasses.replace(
         preset, total_env_steps=args.env_steps, updates_per_step=updates_per_step,
         noise_std=args.noise_std, critic_layer_norm=args.critic_layer_norm, precision=precision,
+        policy_average_env_steps=args.policy_average_steps,
     )  # fmt: skip
     return PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,

@@ -374,6 +374,7 @@ def evaluation_stage(paths: RunPaths, config: PipelineConfig, ensemble, dataset)
         "env_steps": _trained_steps(paths),
         "updates_per_step": config.agent.updates_per_step,
         "precision": update_precision(config.agent.precision),  # "auto" resolved, as it ran
+        "policy_average_env_steps": config.agent.policy_average_env_steps,
         "eval_episodes": config.eval_episodes,
         "success_rate": final["success_rate"],
         "insertion_time_s": final["insertion_time_s"],

@@ -74,6 +74,14 @@ def updates_clause(evaluation: dict) -> str:
     )
 
 
+def final_label(evaluation: dict) -> str:
+    """The evaluated policy's row: the final actor, or the average it was deployed as."""
+    horizon = evaluation.get("policy_average_env_steps", 0)
+    if horizon:
+        return f"final policy (actor's weights averaged over ~{horizon} env steps)"
+    return "final policy"
+
+
 def write_report(
     paths: RunPaths, evaluation: dict[str, Any], gif: Path | None, seconds: float
 ) -> Path:
@@ -109,7 +117,7 @@ def write_report(
         "|---|---|---|",
         f"| pretrained start (before interaction) | {evaluation['pretrained_success_rate']:.2f} | "
         f"{fmt(evaluation['pretrained_insertion_time_s'], ' s')} |",
-        f"| final policy | {evaluation['success_rate']:.2f} | "
+        f"| {final_label(evaluation)} | {evaluation['success_rate']:.2f} | "
         f"{fmt(evaluation['insertion_time_s'], ' s')} |",
         f"| scripted demonstrator (its successful demos) | - | "
         f"{fmt(evaluation['demonstrator_time_s'], ' s')} |",

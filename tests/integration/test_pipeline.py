@@ -65,7 +65,12 @@ def test_main_job_writes_a_report_from_its_own_numbers(tiny_run):
     steps = dataset.storage.metadata["collection"]["positive_mean_steps"]  # to the insertion
     assert evaluation["demonstrator_time_s"] == pytest.approx(steps * 0.2)
     report = (tiny_run / "report.md").read_text()
-    assert f"| final policy | {evaluation['success_rate']:.2f} |" in report
+    # the main job deploys the actor's weight average (its default horizon)
+    assert saved["config"]["policy_average_env_steps"] == peg_demo.POLICY_AVERAGE_ENV_STEPS
+    assert evaluation["policy_average_env_steps"] == peg_demo.POLICY_AVERAGE_ENV_STEPS
+    assert "averaged_actor" in saved["learner"]
+    label = f"final policy (actor's weights averaged over ~{peg_demo.POLICY_AVERAGE_ENV_STEPS}"
+    assert f"| {label} env steps) | {evaluation['success_rate']:.2f} |" in report
     assert f"3 learning updates after each (in {evaluation['precision']})" in report
     last = edriad_agent.metrics.read_csv(tiny_run / "agent" / "metrics.csv")[-1]
     assert f"the paper's metric): {last['charts/success_rate']:.2f}." in report
@@ -283,9 +288,10 @@ def test_main_job_takes_the_clip_headlines_reward_settings():
     "bad, named",
     [(["--reward-offset-weight", "0", "--reward-offset-orientation"], "reward_offset_weight"),
      (["--reward-hold-steps", "0"], "hold_steps"),
-     (["--reward-offset-weight", "-1"], "reward_offset_weight")],
+     (["--reward-offset-weight", "-1"], "reward_offset_weight"),
+     (["--policy-average-steps", "-1"], "policy_average_env_steps")],
 )  # fmt: skip
-def test_main_job_refuses_bad_reward_settings_before_it_starts(bad, named, tmp_path, capsys):
+def test_main_job_refuses_bad_settings_before_it_starts(bad, named, tmp_path, capsys):
     with pytest.raises(SystemExit):
         peg_demo.main(["--out", str(tmp_path / "run"), *bad])
     assert named in capsys.readouterr().err

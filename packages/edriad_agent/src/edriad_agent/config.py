@@ -115,6 +115,12 @@ class EDRIADConfig:
     does for learning fast from prior data. It bounds what the critic can extrapolate to
     actions far from its data, and no row can have all of a layer's units off."""
 
+    policy_average_env_steps: int = 0
+    """Not in the paper: the deployed (greedy) policy is an exponential moving average of the
+    actor's weights with this horizon in env steps, restarted at the pretrained actor
+    (``policy_average.py``); 0: the actor itself. Exploration and learning keep the online
+    actor; evaluation, ``policies/`` and ``load_policy`` get the average."""
+
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"
     """Exploration noise added to the actor's action while training: ``gaussian`` (i.i.d. per
@@ -195,6 +201,10 @@ class EDRIADConfig:
             raise ValueError(f"v_max ({self.v_max}) must exceed v_min ({self.v_min})")
         if self.batch_size < 1 or self.updates_per_step < 0 or self.target_update_period < 1:
             raise ValueError("batch_size, target_update_period must be >= 1, updates >= 0")
+        if self.policy_average_env_steps < 0:
+            raise ValueError(
+                f"policy_average_env_steps must be >= 0, got {self.policy_average_env_steps}"
+            )
         if not 0.0 <= self.demo_weight_floor <= 1.0:
             raise ValueError(f"demo_weight_floor must be in [0, 1], got {self.demo_weight_floor}")
         if self.obs_clip is not None and not self.obs_clip > 0.0:

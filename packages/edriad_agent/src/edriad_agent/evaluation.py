@@ -14,6 +14,7 @@ from edriad_agent.checkpoint import load_checkpoint
 from edriad_agent.config import EDRIADConfig
 from edriad_agent.networks import Actor
 from edriad_agent.normalization import ObservationNormalizer
+from edriad_agent.policy_average import deployed_actor_state
 
 
 @dataclass
@@ -57,7 +58,8 @@ def evaluate(
 
 
 def load_policy(checkpoint: str | os.PathLike, env: gym.Env | str) -> Policy:
-    """The greedy policy stored in a training checkpoint (file or run folder), for ``env``."""
+    """The greedy policy stored in a training checkpoint (file or run folder), for ``env``: the
+    averaged actor where the run kept one (``policy_average_env_steps``), else the actor."""
     env = gym.make(env) if isinstance(env, str) else env
     state = load_checkpoint(checkpoint)
     config = EDRIADConfig.from_dict(state["config"])
@@ -66,7 +68,7 @@ def load_policy(checkpoint: str | os.PathLike, env: gym.Env | str) -> Policy:
     if env_dims != (obs_dim, act_dim):
         raise ValueError(f"checkpoint is for obs/act dims {(obs_dim, act_dim)}, env has {env_dims}")
     actor = Actor(obs_dim, act_dim, config.actor_hidden)
-    actor.load_state_dict(state["learner"]["actor"])
+    actor.load_state_dict(deployed_actor_state(state["learner"]))
     actor.eval()
     normalizer = ObservationNormalizer.from_state_dict(state["normalizer"])
     return Policy.for_env(actor, normalizer, env)

@@ -34,6 +34,7 @@ from edriad_agent import losses
 from edriad_agent.config import EDRIADConfig
 from edriad_agent.fused import fused_update_gradients
 from edriad_agent.networks import Actor, Critic, CriticOutput
+from edriad_agent.policy_average import AVERAGED_ACTOR, PolicyAverage
 from edriad_agent.replay import Batch
 from edriad_agent.runtime import tune_cpu_allocator, update_precision
 from edriad_agent.schedule import ac_weight, demo_weight
@@ -129,6 +130,9 @@ class Learner:
         self.critic = new_critic()
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        self.policy_average = None
+        if config.policy_average_env_steps > 0:
+            self.policy_average = PolicyAverage(self.actor, config.policy_average_env_steps)
         # the second critic of clipped double Q: its own initial weights, target and optimiser
         self.critic2 = self.target_critic2 = self.critic2_opt = None
         if config.clipped_double_q:
@@ -165,6 +169,12 @@ class Learner:
         self._autocast = self.precision == "bfloat16"
 
     # -- helpers -------------------------------------------------------------------------------
+    @property
+    def deployed_actor(self) -> Actor:
+        """The greedy policy's actor: the weight average when ``policy_average_env_steps`` is
+        set, else the online actor."""
+        return self.actor if self.policy_average is None else self.policy_average.actor
+
     def normalize(self, obs: Tensor) -> Tensor:
         x = (obs - self.obs_offset) * self.obs_inv_scale
         clip = self.config.obs_clip
@@ -343,15 +353,17 @@ class Learner:
 
     # -- state ---------------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        second = {}
+        extra = {}
         if self.critic2 is not None:
-            second = {
+            extra = {
                 "critic2": self.critic2.state_dict(),
                 "target_critic2": self.target_critic2.state_dict(),
                 "critic2_opt": self.critic2_opt.state_dict(),
             }
+        if self.policy_average is not None:
+            extra[AVERAGED_ACTOR] = self.policy_average.state_dict()
         return {
-            **second,
+            **extra,
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "target_actor": self.target_actor.state_dict(),
@@ -378,3 +390,5 @@ class Learner:
         self.obs_offset = state["obs_offset"].clone()
         self.obs_inv_scale = state["obs_inv_scale"].clone()
         self.num_updates = int(state["num_updates"])
+        if self.policy_average is not None:
+            self.policy_average.load_state_dict(state[AVERAGED_ACTOR])

@@ -8,6 +8,7 @@
         (or S reaches total_env_steps), storing every 1-step transition (S += 1 per step)
         learn: ``updates_per_step`` (40) updates per step of the episode, after it ended;
         targets copied every ``target_update_period`` (10) updates
+        average the actor's weights into the deployed policy, if ``policy_average_env_steps``
         log metrics; checkpoint every ``checkpoint_every_episodes`` episodes; the greedy policy
         alone every ``policy_every_env_steps`` (1000) env steps (``policies/``)
 
@@ -124,6 +125,9 @@ class Trainer:
         )
         self.policy = Policy(self.learner.actor, self.normalizer, self.scaler,
                              self.env.action_space.dtype)  # fmt: skip
+        # what evaluation and load_policy get: the same, or the actor's weight average
+        self.deployed_policy = Policy(self.learner.deployed_actor, self.normalizer, self.scaler,
+                                      self.env.action_space.dtype)  # fmt: skip
         self.noise = ExplorationNoise(config.noise, config.noise_std, self.act_dim, config.ou_theta)
         self.logger = MetricsLogger(self.out_dir, config.tensorboard)
         # Rows past the checkpoint are episodes this run replays; a fresh start in a folder
@@ -227,7 +231,7 @@ class Trainer:
             return None
         state = {
             **self._policy_header(),
-            "learner": {"actor": self.learner.actor.state_dict()},
+            "learner": {"actor": self.learner.deployed_actor.state_dict()},
             "env_steps": self.env_steps,
         }
         name = f"policy_{self.env_steps:06d}.pt"
@@ -248,6 +252,8 @@ class Trainer:
         """Learning updates on the demonstrations before any interaction (S = 0)."""
         if not self.pretrained and self.config.use_pretraining and self.num_demo_transitions > 0:
             self._learn(self.config.pretrain_updates)
+        if not self.pretrained and self.learner.policy_average is not None:
+            self.learner.policy_average.restart(self.learner.actor)  # averages from S = 0
         self.pretrained = True
 
     def run_episode(self) -> dict[str, float]:
@@ -298,6 +304,8 @@ class Trainer:
         if c.self_imitation and ep_return > 0:
             self.replay.mark_positive_demo(first_row, len(self.replay))
         losses = self._learn(c.updates_per_step * length)
+        if self.learner.policy_average is not None:
+            self.learner.policy_average.update(self.learner.actor, length)
         w_demo, w_ac = self.learner.weights(self.env_steps)
         # on the episode's own transitions: no replay sample, so the random stream is untouched
         episode_obs = torch.from_numpy(self.replay.field("obs")[first_row:].copy())
