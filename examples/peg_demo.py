@@ -57,10 +57,10 @@ from edriad_agent.runtime import amx, update_precision  # noqa: E402
 #: CPU, the job past half an hour (docs/RESULTS.md, "The main job").
 REDUCED_UPDATES_PER_STEP = 20
 
-#: Horizon (env steps) of the weight average the main job deploys. Its three runs' final actors
-#: scored 0.40, 0.98, 0.74 greedy; the mean of each final actor's weights with its own of ~500
-#: steps before, 0.66, 0.94, 0.98 (docs/RESULTS.md, "The main job"): an average of about that
-#: age.
+#: Horizon (env steps) of the weight average the main job deploys: about the age of the mean of
+#: a final actor and its own of ~500 steps before, which inserted 0.72, 0.96, 0.98 greedy where
+#: three runs' final actors inserted 0.40, 0.98, 0.74; the same runs deploying this average,
+#: 0.92, 0.96, 1.00 (docs/RESULTS.md, "The main job").
 POLICY_AVERAGE_ENV_STEPS = 250
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 
@@ -113,6 +114,26 @@ def test_evaluate_checkpoint_records_each_episode_end(tiny_run, tmp_path, capsys
             ends = list(csv.DictReader(f))
         assert [e["episode"] for e in ends] == ["0", "1"]
         assert all(float(e["pan"]) == 0.0 for e in ends)  # the fixed socket
+
+
+def test_evaluate_checkpoint_means_two_actors_of_one_run(tiny_run):
+    import evaluate_checkpoint
+
+    from reward_vision import RewardEnsemble
+
+    env = make_env(PipelineConfig(**TINY), RewardEnsemble.load(tiny_run / "reward_models"))
+    final = edriad_agent.load_policy(tiny_run / "agent" / "checkpoint.pt", env)
+    start = edriad_agent.load_policy(tiny_run / "agent" / "pretrained.pt", env)
+    expected = [(a + b) / 2 for a, b in zip(final.actor.parameters(), start.actor.parameters(),
+                                            strict=True)]  # fmt: skip
+    mean = evaluate_checkpoint.mean_policy(final, start)
+    for got, want in zip(mean.actor.parameters(), expected, strict=True):
+        torch.testing.assert_close(got, want)
+    other = edriad_agent.load_policy(tiny_run / "agent" / "pretrained.pt", env)
+    other.normalizer.offset = other.normalizer.offset + 1.0  # as a policy of another run
+    with pytest.raises(ValueError, match="same run"):
+        evaluate_checkpoint.mean_policy(final, other)
+    env.close()
 
 
 def test_main_job_keeps_the_papers_updates_per_step_only_in_bfloat16_on_amx():

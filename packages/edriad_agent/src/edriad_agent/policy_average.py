@@ -1,13 +1,13 @@
 """The deployed policy as a running average of the actor's weights (not in the paper).
 
 With many learning updates per env step the actor's weights wander: in the main job on
-PegInsertRandom-v0 the greedy success of one run's final actor was 0.40 where its actor of 490
-env steps before scored 0.70, and the plain mean of those two actors' weights 0.66 (50 episodes
-each; docs/RESULTS.md, "The main job"). An exponential moving average over env steps, the way
-SWA and Polyak-averaged evaluation policies smooth such wandering, deploys the region the actor
-has been moving in rather than wherever the last update left it. The agent still explores and
-learns with its online actor; only the greedy policy (evaluation, ``policies/``,
-``load_policy``) changes.
+PegInsertRandom-v0 one run's final actor inserted 0.40 greedy where its actor of 490 env steps
+before inserted 0.70, and the same run deploying this average (over 250 steps) 0.92 (50
+episodes each; docs/RESULTS.md, "The main job"). An exponential moving average over env
+steps, the way SWA and Polyak-averaged evaluation policies smooth such wandering, deploys the
+region the actor has been moving in rather than wherever the last update left it. The agent
+still explores and learns with its online actor; only the greedy policy (evaluation,
+``policies/``, ``load_policy``) changes.
 """
 
 from __future__ import annotations
