@@ -16,7 +16,7 @@ else in float32.
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
         [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
-        [--reward-offset-weight W] [--policy-average-steps N]
+        [--reward-offset-weight W] [--policy-average-steps N] [--explore-with-average]
     .venv/bin/python examples/peg_demo.py --env ClipInsertRandom-v0 --reward-steps 2000 \
         --reward-hold-steps 3 --reward-offset-orientation
 
@@ -121,6 +121,10 @@ def argument_parser() -> argparse.ArgumentParser:
         "over this many env steps (0: the final actor itself)",
     )  # fmt: skip
     parser.add_argument(
+        "--explore-with-average", action="store_true",
+        help="not in the paper: act in training with that average (plus noise), not the actor",
+    )  # fmt: skip
+    parser.add_argument(
         "--precision", choices=("auto", "float32", "bfloat16"), default="auto",
         help="of the learning updates; auto: bfloat16 where the CPU has AMX or AVX512-BF16",
     )  # fmt: skip
@@ -139,6 +143,7 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
         preset, total_env_steps=args.env_steps, updates_per_step=updates_per_step,
         noise_std=args.noise_std, critic_layer_norm=args.critic_layer_norm, precision=precision,
         policy_average_env_steps=args.policy_average_steps,
+        explore_with_average=args.explore_with_average,
     )  # fmt: skip
     return PipelineConfig(
         env_id=args.env, positive=args.positive, negative=args.negative,

@@ -58,6 +58,8 @@ def test_bad_horizon_or_steps_are_refused():
         PolicyAverage(_constant_actor(0.0), 5).update(_constant_actor(1.0), -1)
     with pytest.raises(ValueError, match="policy_average_env_steps"):
         cfg(policy_average_env_steps=-1)
+    with pytest.raises(ValueError, match="explore_with_average needs policy_average_env_steps"):
+        cfg(explore_with_average=True)
 
 
 def test_average_changes_what_is_deployed_not_how_the_agent_learns(tmp_path):
@@ -128,3 +130,27 @@ def test_resumed_run_keeps_its_average(tmp_path):
     for a, b in zip(full.learner.deployed_actor.parameters(),
                     resumed.learner.deployed_actor.parameters(), strict=True):  # fmt: skip
         torch.testing.assert_close(a, b, atol=0, rtol=0)
+
+
+def test_exploring_with_the_average_acts_with_it(tmp_path):
+    """With explore_with_average the episodes come from the average (plus noise): the acting
+    policy is the deployed one, and the run parts from the one that explores with the actor."""
+    config = cfg(total_env_steps=120, pretrain_updates=20, policy_average_env_steps=40)
+    demos = scripted_demos(3, 1)
+    online = Trainer(make_env(), config, demos)
+    online.train()
+    averaged = Trainer(make_env(), config.replace(explore_with_average=True), demos)
+    assert averaged.policy.actor is averaged.learner.deployed_actor
+    assert online.policy.actor is online.learner.actor
+    averaged.train()
+    obs = make_env().reset(seed=3)[0]
+    np.testing.assert_array_equal(averaged.policy(obs), averaged.deployed_policy(obs))
+    rows = (
+        [r["charts/episode_return"] for r in online.logger.rows],
+        [r["charts/episode_return"] for r in averaged.logger.rows],
+    )
+    q = (
+        [r["values/q_episode_start"] for r in online.logger.rows],
+        [r["values/q_episode_start"] for r in averaged.logger.rows],
+    )
+    assert rows[0] != rows[1] or q[0] != q[1]

@@ -120,6 +120,10 @@ class EDRIADConfig:
     actor's weights with this horizon in env steps, restarted at the pretrained actor
     (``policy_average.py``); 0: the actor itself. Exploration and learning keep the online
     actor; evaluation, ``policies/`` and ``load_policy`` get the average."""
+    explore_with_average: bool = False
+    """Not in the paper: act in training with the averaged actor (plus the exploration noise)
+    instead of the online actor; needs ``policy_average_env_steps``. Learning is unchanged (DDPG
+    is off-policy); the episodes, and so the training success rate, come from the average."""
 
     # --- Exploration (not specified by the paper) -------------------------------------------
     noise: NoiseKind = "gaussian"
@@ -205,6 +209,8 @@ class EDRIADConfig:
             raise ValueError(
                 f"policy_average_env_steps must be >= 0, got {self.policy_average_env_steps}"
             )
+        if self.explore_with_average and self.policy_average_env_steps == 0:
+            raise ValueError("explore_with_average needs policy_average_env_steps > 0")
         if not 0.0 <= self.demo_weight_floor <= 1.0:
             raise ValueError(f"demo_weight_floor must be in [0, 1], got {self.demo_weight_floor}")
         if self.obs_clip is not None and not self.obs_clip > 0.0:

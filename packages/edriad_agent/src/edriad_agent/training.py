@@ -4,7 +4,8 @@
     normalise observations with the demonstrations' statistics
     pretrain: ``pretrain_updates`` (1000) learning updates on the demonstrations, S = 0
     repeat until S = total_env_steps:
-        reset the env; act with the actor plus exploration noise until terminated or truncated
+        reset the env; act with the actor (or its average, ``explore_with_average``) plus
+        exploration noise until terminated or truncated
         (or S reaches total_env_steps), storing every 1-step transition (S += 1 per step)
         learn: ``updates_per_step`` (40) updates per step of the episode, after it ended;
         targets copied every ``target_update_period`` (10) updates
@@ -123,8 +124,8 @@ class Trainer:
         self.scaler = ActionScaler(
             self.env.action_space.low.reshape(-1), self.env.action_space.high.reshape(-1)
         )
-        self.policy = Policy(self.learner.actor, self.normalizer, self.scaler,
-                             self.env.action_space.dtype)  # fmt: skip
+        acting = self.learner.deployed_actor if config.explore_with_average else self.learner.actor
+        self.policy = Policy(acting, self.normalizer, self.scaler, self.env.action_space.dtype)
         # what evaluation and load_policy get: the same, or the actor's weight average
         self.deployed_policy = Policy(self.learner.deployed_actor, self.normalizer, self.scaler,
                                       self.env.action_space.dtype)  # fmt: skip
