@@ -108,30 +108,6 @@ def test_average_changes_what_is_deployed_not_how_the_agent_learns(tmp_path):
     )
 
 
-class Killed(Exception):
-    pass
-
-
-def test_resumed_run_keeps_its_average(tmp_path):
-    config = cfg(total_env_steps=120, checkpoint_every_episodes=2, pretrain_updates=20,
-                 policy_average_env_steps=30)  # fmt: skip
-    demos = scripted_demos(3, 1)
-    full = Trainer(make_env(), config, demos, tmp_path / "full")
-    full.train()
-
-    def kill_after_3(trainer, row):
-        if trainer.episodes == 3:
-            raise Killed
-
-    with pytest.raises(Killed):
-        Trainer(make_env(), config, demos, tmp_path / "killed").train(on_episode_end=kill_after_3)
-    resumed = Trainer(make_env(), config, None, tmp_path / "killed", resume=True)
-    resumed.train()
-    for a, b in zip(full.learner.deployed_actor.parameters(),
-                    resumed.learner.deployed_actor.parameters(), strict=True):  # fmt: skip
-        torch.testing.assert_close(a, b, atol=0, rtol=0)
-
-
 def test_exploring_with_the_average_acts_with_it(tmp_path):
     """With explore_with_average the episodes come from the average (plus noise): the acting
     policy is the deployed one, and the run parts from the one that explores with the actor."""

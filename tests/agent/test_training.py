@@ -78,8 +78,10 @@ class Killed(Exception):
 
 
 def test_resume_matches_uninterrupted_run(tmp_path):
+    """A run killed after a checkpoint and resumed ends as the uninterrupted run: weights,
+    metrics, policies along the way, the deployed weight average included."""
     config = cfg(total_env_steps=150, checkpoint_every_episodes=2, pretrain_updates=20,
-                 policy_every_env_steps=50)  # fmt: skip
+                 policy_every_env_steps=50, policy_average_env_steps=30)  # fmt: skip
     demos = scripted_demos(3, 1)
     full = Trainer(make_env(), config, demos, tmp_path / "full")
     full.train()
@@ -95,6 +97,9 @@ def test_resume_matches_uninterrupted_run(tmp_path):
     resumed = Trainer(make_env(), config, None, tmp_path / "killed", resume=True)
     resumed.train()
     for a, b in zip(_weights(full), _weights(resumed), strict=True):
+        torch.testing.assert_close(a, b, atol=0, rtol=0)
+    for a, b in zip(full.learner.deployed_actor.parameters(),
+                    resumed.learner.deployed_actor.parameters(), strict=True):  # fmt: skip
         torch.testing.assert_close(a, b, atol=0, rtol=0)
     rows_full = read_csv(tmp_path / "full" / "metrics.csv")
     rows_resumed = read_csv(tmp_path / "killed" / "metrics.csv")
