@@ -251,9 +251,11 @@ class Trainer:
 
     def pretrain(self) -> None:
         """Learning updates on the demonstrations before any interaction (S = 0)."""
-        if not self.pretrained and self.config.use_pretraining and self.num_demo_transitions > 0:
+        if self.pretrained:
+            return
+        if self.config.use_pretraining and self.num_demo_transitions > 0:
             self._learn(self.config.pretrain_updates)
-        if not self.pretrained and self.learner.policy_average is not None:
+        if self.learner.policy_average is not None:
             self.learner.policy_average.restart(self.learner.actor)  # averages from S = 0
         self.pretrained = True
 
