@@ -11,7 +11,6 @@ shared by the experiment's trials; each trial's agent and metrics.csv are its ow
 
 from __future__ import annotations
 
-import dataclasses
 import fcntl
 import sys
 from contextlib import contextmanager
@@ -80,17 +79,17 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
         reward_hold_steps=params.get("reward_hold_steps", 1),
         eval_episodes=params.get("eval_episodes", 50),
         seed=params["seed"],
+        # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
+        # paper taught each task once and trained its agents from that teaching.
+        demo_seed=0,
         agent=trial_agent_config(params),
     )
     shared = trial_dir.parent.parent / "shared" / shared_name(config)
     paths = RunPaths(trial_dir, shared=shared)
-    # Demos and reward models: one per env for the whole experiment (demo seed 0), as the
-    # paper taught each task once and trained its agents from that teaching.
-    shared_config = dataclasses.replace(config, seed=0)
-    with exclusive(shared / ".lock"):
-        demos_stage(paths, shared_config)
+    with exclusive(shared / ".lock"):  # the first trial of an env makes them, the others wait
+        demos_stage(paths, config)
         if config.vision:
-            reward_stage(paths, shared_config)
+            reward_stage(paths, config)
 
     def on_episode_end(trainer, row):
         report({"env_steps": row["env_steps"], "success_rate": row["charts/success_rate"],

@@ -85,7 +85,10 @@ class PipelineConfig:
     eval_episodes: int = 20
     """Greedy episodes of the final policy, scored on ground truth."""
     seed: int = 0
-    """Seed of the demos, the agent and the evaluation."""
+    """Seed of the agent and the evaluation, and of the demos unless ``demo_seed`` is given."""
+    demo_seed: int | None = None
+    """Seed of the demos where it is not the run's: an experiment's trials of every seed share
+    one teaching, made with demo seed 0."""
     agent: edriad_agent.EDRIADConfig = field(default_factory=insertion_agent_config)
     """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
 
@@ -159,16 +162,17 @@ def _recorded(path: Path) -> dict[str, Any]:
 def demos_stage(paths: RunPaths, config: PipelineConfig):
     out = paths.demos
     metadata = out / "data" / "metadata.json"
+    seed = config.seed if config.demo_seed is None else config.demo_seed
     if metadata.exists():
         made = _recorded(metadata).get("collection", {})
         wanted = {"env_id": config.env_id, "positive": config.positive,
-                  "negative": config.negative, "seed": config.seed}  # fmt: skip
+                  "negative": config.negative, "seed": seed}  # fmt: skip
         refuse_other_settings(out, made, wanted)
     else:
         log(f"collecting {config.positive} + {config.negative} demos on {config.env_id}")
         collect_demos(
             config.env_id, positive=config.positive, negative=config.negative, out=out,
-            seed=config.seed, use_camera=config.vision,
+            seed=seed, use_camera=config.vision,
         )  # fmt: skip
     return load_demos(out)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -331,3 +332,20 @@ def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named
         demos_stage(RunPaths(tiny_run), config)
         reward_stage(RunPaths(tiny_run), config)
     assert sorted(p.name for p in tiny_run.rglob("*")) == before  # nothing lost or added
+
+
+def test_an_experiment_trial_of_another_seed_reuses_the_shared_demos(tiny_run, tmp_path):
+    """Every seed's trial trains on the experiment's one teaching (demo seed 0)."""
+    from experiments import insertion_trial, shared_name
+
+    params = {"env_id": TINY["env_id"], "seed": 1, "preset": "fast", "env_steps": 20,
+              "positive": 3, "negative": 2, "reward_steps": 20, "reward_offset_weight": 1.0,
+              "eval_episodes": 1, "agent_overrides": {"updates_per_step": 1}}  # fmt: skip
+    shared = tmp_path / "shared" / shared_name(PipelineConfig(**TINY))
+    shared.mkdir(parents=True)
+    for stage in ("demos", "reward_models"):
+        shutil.copytree(tiny_run / stage, shared / stage)
+    made = sorted(p.name for p in shared.rglob("*"))
+    result = insertion_trial(params, tmp_path / "trials" / "tiny-seed1", report=lambda _: None)
+    assert result["demonstrations"] == {"positive": 3, "negative": 2}
+    assert sorted(p.name for p in shared.rglob("*") if p.name != ".lock") == made  # none made
