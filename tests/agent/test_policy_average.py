@@ -121,12 +121,10 @@ def test_exploring_with_the_average_acts_with_it(tmp_path):
     averaged.train()
     obs = make_env().reset(seed=3)[0]
     np.testing.assert_array_equal(averaged.policy(obs), averaged.deployed_policy(obs))
-    rows = (
-        [r["charts/episode_return"] for r in online.logger.rows],
-        [r["charts/episode_return"] for r in averaged.logger.rows],
-    )
-    q = (
-        [r["values/q_episode_start"] for r in online.logger.rows],
-        [r["values/q_episode_start"] for r in averaged.logger.rows],
-    )
-    assert rows[0] != rows[1] or q[0] != q[1]
+
+    def episodes(trainer):
+        return [
+            (r["charts/episode_return"], r["values/q_episode_start"]) for r in trainer.logger.rows
+        ]
+
+    assert episodes(online) != episodes(averaged)
