@@ -52,6 +52,8 @@ def shared_name(config: PipelineConfig) -> str:
     kind = "vision" if config.vision else "state"
     if (config.positive, config.negative) != (PipelineConfig.positive, PipelineConfig.negative):
         kind += f"-demos{config.positive}+{config.negative}"
+    if config.demos_tilt_blind:
+        kind += "-tiltblind"
     if config.vision and config.reward_offset_weight:
         kind += f"-offset{config.reward_offset_weight:g}"
         if config.reward_offset_orientation:
@@ -64,15 +66,16 @@ def shared_name(config: PipelineConfig) -> str:
 def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str, Any]:
     """One pipeline run. ``params``: ``env_id``, ``seed``, and optionally ``vision``,
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
-    ``pretrain_updates``, ``positive``, ``negative``, ``reward_steps``, ``reward_offset_weight``,
-    ``reward_offset_orientation``, ``reward_hold_steps``, ``eval_episodes``, and
-    ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here). The
+    ``pretrain_updates``, ``positive``, ``negative``, ``demos_tilt_blind``, ``reward_steps``,
+    ``reward_offset_weight``, ``reward_offset_orientation``, ``reward_hold_steps``,
+    ``eval_episodes``, and ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here). The
     result is the evaluation plus ``total_reward``, the reward summed over training."""
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),
         positive=params.get("positive", 25),
         negative=params.get("negative", 25),
+        demos_tilt_blind=params.get("demos_tilt_blind", False),
         reward_steps=params.get("reward_steps", 1000),
         reward_offset_weight=params.get("reward_offset_weight", 0.0),
         reward_offset_orientation=params.get("reward_offset_orientation", False),
@@ -211,13 +214,20 @@ EXPERIMENTS = {
                 "reward_offset_orientation": True,
                 "agent_overrides": LAYER_NORM_BF16,
             },
+            critic_layer_norm_bfloat16_offset_tilt_blind={
+                "env_id": "PegInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "demos_tilt_blind": True,
+                "agent_overrides": LAYER_NORM_BF16,
+            },
         ),
         "The headline protocol on the LayerNorm critic (bfloat16 updates) with classifiers "
         "trained to keep the plug's offset from the hole in their features (not in the paper): "
         "the plug stopped on the face on the wrist camera's side, where the paper's features "
         "do not tell the offset; and with the plug's orientation against the socket in those "
         "labels too (the features did not tell the socket's tilt, and the last misses were the "
-        "plug stuck part-way in, leaning past the clearance).",
+        "plug stuck part-way in, leaning past the clearance); or taught by a demonstrator that "
+        "cannot see the tilt either and turns the plug with the twist it feels in the bore.",
     ),
     "peg_random_slow_actor": Experiment(
         insertion_trial,

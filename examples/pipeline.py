@@ -29,7 +29,7 @@ from training_audit import LastImage, RewardAudit
 import edriad_agent
 import insertion_envs  # noqa: F401  (registers the envs)
 from edriad_agent.runtime import update_precision
-from insertion_envs.demos import collect_demos, load_demos
+from insertion_envs.demos import TILT_BLIND_TURN_COMPLIANCE, collect_demos, load_demos
 from insertion_envs.demos.recording import episode_labels
 
 #: The agent's input groups for state (24) ++ features (8): joint positions, velocities,
@@ -67,6 +67,11 @@ class PipelineConfig:
     """Successful scripted demonstrations."""
     negative: int = 25
     """Unsuccessful scripted demonstrations."""
+    demos_tilt_blind: bool = False
+    """Not in the paper: the positive demonstrator cannot see the socket's tilt, as the policy
+    cannot: it takes the socket as level and turns the plug with the twist it feels in the
+    bore (``ScriptedInserter(sees_tilt=False, turn_compliance=TILT_BLIND_TURN_COMPLIANCE)``),
+    where the default one lines the plug up with the tilted hole before it goes in."""
     reward_steps: int = 1000
     """Optimiser steps per reward classifier."""
     reward_offset_weight: float = 0.0
@@ -163,16 +168,21 @@ def demos_stage(paths: RunPaths, config: PipelineConfig):
     out = paths.demos
     metadata = out / "data" / "metadata.json"
     seed = config.seed if config.demo_seed is None else config.demo_seed
+    inserter = (
+        {"sees_tilt": False, "turn_compliance": TILT_BLIND_TURN_COMPLIANCE}
+        if config.demos_tilt_blind
+        else {}
+    )
     if metadata.exists():
         made = _recorded(metadata).get("collection", {})
         wanted = {"env_id": config.env_id, "positive": config.positive,
-                  "negative": config.negative, "seed": seed}  # fmt: skip
+                  "negative": config.negative, "seed": seed, "inserter": inserter}  # fmt: skip
         refuse_other_settings(out, made, wanted)
     else:
         log(f"collecting {config.positive} + {config.negative} demos on {config.env_id}")
         collect_demos(
             config.env_id, positive=config.positive, negative=config.negative, out=out,
-            seed=seed, use_camera=config.vision,
+            seed=seed, use_camera=config.vision, inserter_kwargs=inserter,
         )  # fmt: skip
     return load_demos(out)
 

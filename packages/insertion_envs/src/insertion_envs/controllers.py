@@ -12,7 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from insertion_envs.base_env import MAX_JOINT_VELOCITY, START_ORIENTATION, InsertionEnv
-from insertion_envs.kinematics import damped_least_squares, orientation_error, site_jacobian
+from insertion_envs.kinematics import (
+    axis_angle_rotation,
+    damped_least_squares,
+    orientation_error,
+    site_jacobian,
+)
 
 #: Damping of the least-squares solve. Near a singularity it trades tracking accuracy for
 #: bounded joint speeds; 0.02 keeps the tracking error in the free workspace under 1 %.
@@ -155,7 +160,7 @@ class PrivilegedInserter:
         keyed = not getattr(self.env, "symmetric_about_axis", True)
         target_mat = aligned_orientation(axis, frame[:, 0] if keyed else None)
         if self.aim_roll:
-            target_mat = _rotation(frame[:, 0], self.aim_roll) @ target_mat
+            target_mat = axis_angle_rotation(frame[:, 0], self.aim_roll) @ target_mat
         tip, _ = self.env.plug_tip()
         above = aim + self.approach_height * axis
         lateral = (tip - aim) - axis * ((tip - aim) @ axis)
@@ -165,9 +170,3 @@ class PrivilegedInserter:
             depth = min(-(tip - aim) @ axis + self.insert_lead, self.depth)
             return self.controller.action(aim - depth * axis, target_mat)
         return self.controller.action(above, target_mat)
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix of ``angle`` (rad) about the unit vector ``axis`` (Rodrigues)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k

@@ -21,6 +21,12 @@ def orientation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
     return np.asarray(current) @ error
 
 
+def axis_angle_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of ``angle`` (rad) about the unit vector ``axis`` (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
+
+
 def site_jacobian(model: mujoco.MjModel, data: mujoco.MjData, site: int, dofs) -> np.ndarray:
     """6 x len(dofs) Jacobian of a site: rows 0-2 linear velocity, 3-5 angular (world frame)."""
     jacp = np.zeros((3, model.nv))

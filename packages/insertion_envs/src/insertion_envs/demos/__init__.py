@@ -22,6 +22,7 @@ _EXPORTS = {
     "twist_to_joint_velocities": "teleop",
     "UrdfKinematics": "urdf_kinematics",
     "ScriptedInserter": "scripted",
+    "TILT_BLIND_TURN_COMPLIANCE": "scripted",
     "NEGATIVE_STRATEGIES": "negatives",
     "make_negative": "negatives",
     "DemoDatasetError": "recording",

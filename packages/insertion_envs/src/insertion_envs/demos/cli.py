@@ -17,7 +17,9 @@ import numpy as np
 def _collect(args: argparse.Namespace) -> int:
     from insertion_envs.demos.collect import collect_demos
     from insertion_envs.demos.recording import dataset_size_bytes
+    from insertion_envs.demos.scripted import TILT_BLIND_TURN_COMPLIANCE
 
+    turn = TILT_BLIND_TURN_COMPLIANCE if args.turn_compliance is None else args.turn_compliance
     demos = collect_demos(
         args.env,
         positive=args.positive,
@@ -28,6 +30,9 @@ def _collect(args: argparse.Namespace) -> int:
         use_camera=not args.no_images,
         image_compression=args.image_compression,
         hold_after_success=args.hold,
+        inserter_kwargs=(
+            {"sees_tilt": False, "turn_compliance": turn} if args.tilt_blind else None
+        ),
     )
     stats = demos.storage.metadata.get("collection", {})
     size = dataset_size_bytes(demos.storage.data_path)
@@ -99,6 +104,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=8,
         help="steps a positive demo holds the plug in after inserting (classifier data)",
+    )
+    collect.add_argument(
+        "--tilt-blind",
+        action="store_true",
+        help="the positive demonstrator takes the socket as level and turns the plug with the "
+        "twist it feels in the bore (ScriptedInserter sees_tilt=False), as a policy must",
+    )
+    collect.add_argument(
+        "--turn-compliance",
+        type=float,
+        help="with --tilt-blind: rad of turn per N m of contact moment, per step (default: "
+        "insertion_envs.demos.TILT_BLIND_TURN_COMPLIANCE)",
     )
     collect.set_defaults(func=_collect)
 

@@ -74,6 +74,7 @@ def collect_demos(
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
     hold_after_success: int = 8,
+    inserter_kwargs: dict[str, Any] | None = None,
 ) -> minari.MinariDataset:
     """Collect ``positive`` + ``negative`` scripted demonstrations of ``env_id`` into a new
     Minari dataset at ``out`` (or under ``$MINARI_DATASETS_PATH`` by ``dataset_id``).
@@ -81,8 +82,10 @@ def collect_demos(
     The dataset metadata gains ``collection`` stats: attempts, dropped episodes, success rate
     and mean steps (to the insertion) of the positive demonstrator. Positive demos hold the
     plug in for ``hold_after_success`` steps after the insertion (see :func:`run_episode`);
-    ``infos["inserted"]`` tells where the insertion happened. Raises ``RuntimeError`` when too
-    many positive attempts fail (``max_attempts`` per requested positive).
+    ``infos["inserted"]`` tells where the insertion happened. ``inserter_kwargs`` go to the
+    positive demonstrator (:class:`ScriptedInserter`, e.g. ``sees_tilt=False,
+    turn_compliance=0.5``) and into the stats as ``inserter``. Raises ``RuntimeError`` when
+    too many positive attempts fail (``max_attempts`` per requested positive).
     """
     from tqdm import tqdm
 
@@ -92,7 +95,7 @@ def collect_demos(
     recorder = DemoRecorder(env, out, dataset_id, image_compression)
     rng = np.random.default_rng(seed)
     unwrapped = env.unwrapped
-    inserter = ScriptedInserter(unwrapped, rng)
+    inserter = ScriptedInserter(unwrapped, rng, **(inserter_kwargs or {}))
     negatives = [cls(unwrapped, rng) for cls in strategies_for(env_id).values()]
     bar = tqdm(total=positive + negative, desc=f"demos {env_id}", disable=not progress)
     episode_seed = seed * 100_000
@@ -135,6 +138,7 @@ def collect_demos(
         "positive_success_rate": positive / attempts if attempts else None,
         "positive_mean_steps": float(np.mean(kept_steps)) if kept_steps else None,
         "hold_after_success": hold_after_success,
+        "inserter": dict(inserter_kwargs or {}),
         "dropped": dict(dropped),
         "seed": seed,
     }

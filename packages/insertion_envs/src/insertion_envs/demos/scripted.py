@@ -15,6 +15,14 @@ Phases: ``approach`` (to ``approach_height`` above the believed opening, aligned
 believed axis) -> ``descend`` (slowly, until the tip stops: contact) -> ``search`` (an
 Archimedean spiral around the believed centre while pressing, until the tip drops past the
 surface it rests on) -> ``insert`` (down the axis, laterally compliant).
+
+By default the belief holds the socket's tilt, within ``PoseNoise.axis_std``, so the plug goes in
+square to the bore. A policy cannot see a tilt of a few degrees (docs/RESULTS.md), and a plug
+held square to the world jams part-way into a tilted socket (the 0.5 mm clearance over its
+lean). With ``sees_tilt=False`` the demonstrator takes the socket as level, as the policy must,
+and with ``turn_compliance`` it gives way to the twist it feels from the bore's walls during
+the insertion (the contact moment about the tip, from the joint torques the policy observes
+too), turning the plug with the hole: a demonstration of what the policy can do.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ import numpy as np
 from insertion_envs.base_env import InsertionEnv
 from insertion_envs.controllers import aligned_orientation
 from insertion_envs.demos.teleop import CartesianTeleop, pose_twist
+from insertion_envs.kinematics import axis_angle_rotation
 
 
 @dataclass(frozen=True)
@@ -96,6 +105,13 @@ def believed_socket_x(env: InsertionEnv, axis: np.ndarray, yaw_error: float) -> 
     return np.cos(yaw_error) * x + np.sin(yaw_error) * np.cross(axis, x)
 
 
+#: The turn compliance (rad per N m, per step) of a demonstrator that cannot see the tilt: with
+#: it the tilt-blind peg demonstrator inserted on all 24 episodes on sockets tilted +-0.04 and
+#: +-0.05 rad (3 reset seeds, pans +-0.15), against 21 at 0.2, 5 holding the plug as it was,
+#: and 20 for the demonstrator that sees the tilt.
+TILT_BLIND_TURN_COMPLIANCE = 0.5
+
+
 #: Per-task defaults of :class:`ScriptedInserter` (by env class name), over the constructor's.
 #: The clip needs a firmer push than the peg, in the descent as in the insertion: its barbs
 #: must bend the prongs to ride over the lips (the privileged controller's 5 mm lead at gain 4,
@@ -143,6 +159,11 @@ class ScriptedInserter:
         insert_lead: during the insertion the target runs this far (m) ahead of the tip.
         contact_motion: a tip moving less than this (m) per step along the axis while
             commanded down is taken to be resting on something.
+        sees_tilt: False: the belief takes the socket as level (its axis straight up, as
+            at tilt 0, whatever the pan), not as tilted (the belief's axis error still applies).
+        turn_compliance: during the insertion the plug is turned about the contact moment
+            it feels at the tip by this much per step (rad per N m); 0: it is held.
+        max_turn_step: cap on that turn per step (rad).
 
     Parameters left at None take the task's value from :data:`TASK_DEFAULTS` (keyed by the env
     class), else the peg's (``_TUNED``). For a part that is not round (the clip) the believed
@@ -172,7 +193,15 @@ class ScriptedInserter:
         insert_speed: float | None = None,
         max_centring_step: float | None = None,
         patience: int | None = None,
+        sees_tilt: bool = True,
+        turn_compliance: float = 0.0,
+        max_turn_step: float = 0.01,
     ):
+        if not (turn_compliance >= 0 and max_turn_step >= 0):
+            raise ValueError(
+                f"turn_compliance and max_turn_step must be >= 0, got {turn_compliance} and "
+                f"{max_turn_step}"
+            )
         given = {k: v for k, v in locals().items() if k in _TUNED and v is not None}
         params = {**_TUNED, **TASK_DEFAULTS.get(type(env).__name__, {}), **given}
         approach_speed, descend_speed = params["approach_speed"], params["descend_speed"]
@@ -194,6 +223,8 @@ class ScriptedInserter:
         self.centring_compliance = centring_compliance
         self.seated_depth, self.insert_speed = seated_depth, insert_speed
         self.max_centring_step, self.patience = max_centring_step, patience
+        self.sees_tilt = bool(sees_tilt)
+        self.turn_compliance, self.max_turn_step = float(turn_compliance), float(max_turn_step)
         self._caught_steps = 0
         self.phase = "approach"
 
@@ -202,6 +233,9 @@ class ScriptedInserter:
         position_error, axis_error = self.noise.sample(self.rng)
         self.position_error, self.axis_error = position_error, axis_error
         self.centre, axis = believed_socket(self.env, position_error, axis_error)
+        if not self.sees_tilt:  # level: the axis at tilt 0, perturbed as the belief's is
+            up = np.array([axis_error[0], axis_error[1], 1.0])
+            axis = up / np.linalg.norm(up)
         self.yaw_error = (
             float(self.rng.normal(0.0, self.noise.yaw_std)) if is_keyed(self.env) else 0.0
         )
@@ -300,16 +334,31 @@ class ScriptedInserter:
             if norm > self.max_centring_step:
                 shift *= self.max_centring_step / norm
             lateral += shift
+        if torque is not None and self.turn_compliance:
+            self._give_way_to_the_twist(torque)
         target = np.array([lateral[0], lateral[1], height - self.insert_lead])
         return self._servo(target, self.insert_speed)
 
+    def _give_way_to_the_twist(self, torque: np.ndarray) -> None:
+        """Turn the held orientation about the contact moment at the tip: a plug leaning in
+        the bore is pressed by the wall at its tip on one side and at the rim on the other,
+        and that moment turns it towards the hole's axis."""
+        moment = self._contact_wrench(torque)[3:]
+        size = float(np.linalg.norm(moment))
+        angle = min(self.turn_compliance * size, self.max_turn_step)
+        if angle > 0:
+            self.orientation = axis_angle_rotation(moment / size, angle) @ self.orientation
+
     def _contact_force(self, torque: np.ndarray) -> np.ndarray:
-        """Force (N, world) the surroundings exert on the plug tip: tau = J^T w for the wrench
-        w the arm exerts, so the contact force is the linear part of -pinv(J^T) tau."""
+        """Force (N, world) the surroundings exert on the plug tip."""
+        return self._contact_wrench(torque)[:3]
+
+    def _contact_wrench(self, torque: np.ndarray) -> np.ndarray:
+        """Force (N) and moment about the tip (N m), world frame, that the surroundings exert
+        on the plug: tau = J^T w for the wrench w the arm exerts, so it is -pinv(J^T) tau."""
         q = self.env.data.qpos[self.env.arm_qpos_adr]
         jac = self.teleop.kinematics.jacobian(q)
-        wrench = np.linalg.lstsq(jac.T, torque, rcond=1e-3)[0]
-        return -wrench[:3]
+        return -np.linalg.lstsq(jac.T, torque, rcond=1e-3)[0]
 
     def _spiral_target(self) -> np.ndarray:
         """Next point of the spiral r = pitch * turns, advanced by one step's arc length."""
