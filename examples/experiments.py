@@ -68,8 +68,9 @@ def insertion_trial(params: dict[str, Any], trial_dir: Path, report) -> dict[str
     ``agent_variant`` (a name of ``edriad_agent.VARIANTS``), ``preset``, ``env_steps``,
     ``pretrain_updates``, ``positive``, ``negative``, ``demos_tilt_blind``, ``reward_steps``,
     ``reward_offset_weight``, ``reward_offset_orientation``, ``reward_hold_steps``,
-    ``eval_episodes``, and ``agent_overrides`` (config field -> value; ``edriad tune`` passes its proposals here). The
-    result is the evaluation plus ``total_reward``, the reward summed over training."""
+    ``eval_episodes``, and ``agent_overrides`` (config field -> value; ``edriad tune`` passes
+    its proposals here). The result is the evaluation plus ``total_reward``, the reward summed
+    over training."""
     config = PipelineConfig(
         env_id=params["env_id"],
         vision=params.get("vision", True),

@@ -11,6 +11,13 @@ either square to the world, as a policy that cannot see the socket's tilt would 
 success needs 15 mm. Each row gives the depth reached, whether it counted as inserted and the
 plug's final lean across the hole, for each env compliance (the admittance layer's sigma): is
 it the arm's compliance that should turn the plug, or must the policy?
+
+    python examples/jam_probe.py --demonstrators
+
+The scripted positive demonstrator (``ScriptedInserter``) on tilted sockets (pans +-0.15, a
+few reset seeds): as it teaches by default, seeing the tilt; blind to it (``sees_tilt=False``)
+and holding the plug as it came down; and blind, turning the plug with the twist it feels in
+the bore (``turn_compliance``). Successes, mean steps of the successful episodes.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import numpy as np
 
 import insertion_envs  # noqa: F401  (registers the envs)
 from insertion_envs.controllers import CartesianController, aligned_orientation
+from insertion_envs.demos import TILT_BLIND_TURN_COMPLIANCE, ScriptedInserter
 
 CLEARANCE_MM = 0.5
 WORLD_UP = np.array([0.0, 0.0, 1.0])
@@ -55,13 +63,68 @@ def push_down_the_axis(
     return deepest, bool(info["inserted"]), lean
 
 
+def demonstrator_episode(
+    env: gym.Env, tilt: float, pan: float, seed: int, **inserter_kwargs
+) -> tuple[bool, int]:
+    """One episode of the scripted demonstrator: (inserted, steps)."""
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(seed), **inserter_kwargs)
+    obs, _ = env.reset(seed=seed, options={"socket_pose": {"pan": pan, "tilt": tilt}})
+    demo.reset()
+    steps, done, info = 0, False, {}
+    while not done:
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        steps, done = steps + 1, terminated or truncated
+    return bool(info["is_success"]), steps
+
+
+def demonstrators_table(env_id: str, tilts: list[float], seeds: int) -> str:
+    env = gym.make(env_id, use_camera=False)
+    kinds = {
+        "sees the tilt (the default)": {},
+        "blind to the tilt, plug held": {"sees_tilt": False},
+        "blind, turn compliance 0.2": {"sees_tilt": False, "turn_compliance": 0.2},
+        f"blind, turn compliance {TILT_BLIND_TURN_COMPLIANCE:g} (TILT_BLIND_TURN_COMPLIANCE)": {
+            "sees_tilt": False,
+            "turn_compliance": TILT_BLIND_TURN_COMPLIANCE,
+        },
+    }
+    lines = ["| demonstrator | inserted | mean steps (inserted) |", "|---|---|---|"]
+    for name, kwargs in kinds.items():
+        runs = [
+            demonstrator_episode(env, tilt, pan, seed, **kwargs)
+            for tilt in tilts
+            for pan in (-0.15, 0.15)
+            for seed in range(seeds)
+        ]
+        steps = [n for ok, n in runs if ok]
+        mean = f"{np.mean(steps):.1f}" if steps else "-"
+        lines.append(f"| {name} | {len(steps)} / {len(runs)} | {mean} |")
+    env.close()
+    tilted = ", ".join(f"{t:+g}" for t in tilts)
+    heading = f"tilts {tilted} rad, pans -0.15 and +0.15, reset seeds 0-{seeds - 1}"
+    return "\n".join([heading, "", *lines])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="PegInsertRandom-v0")
-    parser.add_argument("--tilts", type=float, nargs="+", default=[0.0, 0.02, 0.035, 0.05, -0.05])
+    parser.add_argument(
+        "--tilts", type=float, nargs="+",
+        help="socket tilts (rad; default 0 0.02 0.035 0.05 -0.05, with --demonstrators "
+        "-0.05 -0.04 0.04 0.05)",
+    )  # fmt: skip
     parser.add_argument("--compliances", type=float, nargs="+", default=[0.02, 0.05, 0.15])
     parser.add_argument("--seed", type=int, default=0, help="reset seed (the joints' noise)")
+    parser.add_argument(
+        "--demonstrators", action="store_true",
+        help="the scripted demonstrator's table (seeing the tilt, blind, blind and turning)",
+    )  # fmt: skip
+    parser.add_argument("--seeds", type=int, default=3, help="with --demonstrators: reset seeds")
     args = parser.parse_args()
+    if args.demonstrators:
+        print(demonstrators_table(args.env, args.tilts or [-0.05, -0.04, 0.04, 0.05], args.seeds))
+        return
+    args.tilts = args.tilts or [0.0, 0.02, 0.035, 0.05, -0.05]
     columns = ("tilt (rad)", "0.5 mm / tilt", "plug", "compliance", "deepest (mm)", "inserted")
     print("| " + " | ".join(columns) + " | final lean (rad) |\n" + "|---" * 7 + "|")
     for tilt in args.tilts:

@@ -21,7 +21,7 @@ from insertion_envs.demos.recording import (
     episode_labels,
     load_demos,
 )
-from insertion_envs.demos.scripted import ScriptedInserter
+from insertion_envs.demos.scripted import TILT_BLIND_TURN_COMPLIANCE, ScriptedInserter
 from insertion_envs.registration import ENV_IDS
 
 #: Documented (README, ``benchmarks/demo_collection.py``, 60 episodes per variant) success rate
@@ -77,6 +77,45 @@ def test_clip_demonstrator_turns_with_the_housing():
     peg = gym.make("PegInsertFixed-v0", use_camera=False)
     assert demo.insert_lead > ScriptedInserter(peg.unwrapped).insert_lead  # a firmer push
     peg.close()
+    env.close()
+
+
+def _tilt_blind_episode(env, seed: int, tilt: float, **kwargs) -> tuple[bool, float]:
+    """(inserted, final lean in rad) of a demonstrator that takes the socket as level."""
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(seed), sees_tilt=False, **kwargs)
+    obs, _ = env.reset(seed=seed, options={"socket_pose": {"pan": 0.1, "tilt": tilt}})
+    demo.reset()
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        done = terminated or truncated
+    return bool(info["is_success"]), float(np.hypot(*env.unwrapped.plug_axis_in_socket_frame()[:2]))
+
+
+def test_a_tilt_blind_demonstrator_inserts_only_if_it_turns_with_the_twist_it_feels():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    for seed, tilt in ((0, 0.05), (1, 0.05), (0, -0.05)):
+        # held as it came down, square to the world, the plug jams part-way in, leaning
+        inserted, lean = _tilt_blind_episode(env, seed, tilt)
+        assert not inserted and lean > 0.035
+        inserted, turned_lean = _tilt_blind_episode(
+            env, seed, tilt, turn_compliance=TILT_BLIND_TURN_COMPLIANCE
+        )
+        assert inserted and turned_lean < lean
+    env.close()
+
+
+def test_a_tilt_blind_demonstrator_believes_the_socket_level():
+    env = gym.make("PegInsertRandom-v0", use_camera=False)
+    env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": 0.05}})
+    blind = ScriptedInserter(env.unwrapped, np.random.default_rng(0), sees_tilt=False)
+    sighted = ScriptedInserter(env.unwrapped, np.random.default_rng(0))
+    blind.reset(), sighted.reset()
+    down = np.array([0.0, 0.0, -1.0])  # the plug's axis is the flange's z
+    assert blind.orientation[:, 2] @ down > np.cos(0.02)  # within the belief's axis error
+    assert sighted.orientation[:, 2] @ down < np.cos(0.03)
+    with pytest.raises(ValueError, match="turn_compliance"):
+        ScriptedInserter(env.unwrapped, turn_compliance=-1.0)
     env.close()
 
 
@@ -301,6 +340,17 @@ def test_collect_and_show_cli(tmp_path, capsys):
     assert gif.stat().st_size > 0
     assert cli_main(["show", str(tmp_path / "missing")]) == 1
     assert cli_main([*args, "--out", str(out)]) == 1  # refuses to overwrite
+    assert metadata["collection"]["inserter"] == {}
+
+
+def test_collect_cli_records_a_tilt_blind_demonstrator(tmp_path):
+    out = tmp_path / "blind"
+    args = ["collect", "--env", "PegInsertFixed-v0", "--positive", "1", "--negative", "1",
+            "--no-images", "--tilt-blind", "--turn-compliance", "0.3"]  # fmt: skip
+    args += ["--out", str(out)]
+    assert cli_main(args) == 0
+    metadata = json.loads((out / "data" / "metadata.json").read_text())
+    assert metadata["collection"]["inserter"] == {"sees_tilt": False, "turn_compliance": 0.3}
 
 
 def test_collect_demos_by_id_loads_with_minari():

@@ -64,9 +64,11 @@ def test_demos_and_classifiers_made_otherwise_are_not_shared_with_the_default():
             {"negative": 30},
             {"reward_offset_weight": 1.0, "reward_steps": 2000},
             {"reward_offset_weight": 1.0, "reward_offset_orientation": True},
+            {"demos_tilt_blind": True},
+            {"demos_tilt_blind": True, "vision": False},
         )
     }
-    assert len(names) == 7
+    assert len(names) == 9
     # without vision there are no classifiers: their settings do not split the demos
     assert (
         shared_name(PipelineConfig(env_id="ClipInsertRandom-v0", vision=False, reward_steps=2000))

@@ -27,3 +27,13 @@ def test_a_plug_turned_with_the_socket_goes_all_the_way_in():
 def test_a_plug_square_to_a_level_socket_goes_all_the_way_in():
     depth, inserted, _ = jam_probe.push_down_the_axis(ENV, 0.0, 0.05, turned=False, seed=0)
     assert depth > 20.0 and inserted
+
+
+def test_the_demonstrators_table_counts_each_demonstrators_insertions():
+    table = jam_probe.demonstrators_table(ENV, [0.05], seeds=1)
+    rows = {
+        line.split(" | ")[0].strip("| "): line.split(" | ")[1] for line in table.splitlines()[4:]
+    }
+    assert len(rows) == 4 and all(count.endswith("/ 2") for count in rows.values())
+    assert rows["blind to the tilt, plug held"] == "0 / 2"  # jammed on both pans
+    assert rows["sees the tilt (the default)"] == "2 / 2"

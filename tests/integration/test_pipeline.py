@@ -323,7 +323,8 @@ def test_main_job_refuses_bad_settings_before_it_starts(bad, named, tmp_path, ca
 @pytest.mark.parametrize(
     "change, named",
     [({"positive": 4}, "positive=3"), ({"seed": 1}, "seed=0"),
-     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 0.0}, "offset_weight=1")],
+     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 0.0}, "offset_weight=1"),
+     ({"demos_tilt_blind": True}, "inserter={}")],
 )  # fmt: skip
 def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named):
     config = PipelineConfig(**{**TINY, **change})

@@ -107,8 +107,8 @@ def believed_socket_x(env: InsertionEnv, axis: np.ndarray, yaw_error: float) -> 
 
 #: The turn compliance (rad per N m, per step) of a demonstrator that cannot see the tilt: with
 #: it the tilt-blind peg demonstrator inserted on all 24 episodes on sockets tilted +-0.04 and
-#: +-0.05 rad (3 reset seeds, pans +-0.15), against 21 at 0.2, 5 holding the plug as it was,
-#: and 20 for the demonstrator that sees the tilt.
+#: +-0.05 rad (3 reset seeds, pans +-0.15; ``examples/jam_probe.py --demonstrators``), against
+#: 20 at 0.2, 5 holding the plug as it came down, and 19 for the demonstrator that sees the tilt.
 TILT_BLIND_TURN_COMPLIANCE = 0.5
 
 
