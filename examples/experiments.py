@@ -221,6 +221,13 @@ EXPERIMENTS = {
                 "demos_tilt_blind": True,
                 "agent_overrides": LAYER_NORM_BF16,
             },
+            critic_layer_norm_bfloat16_offset_tilt_blind_hold3={
+                "env_id": "PegInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "demos_tilt_blind": True,
+                "reward_hold_steps": 3,
+                "agent_overrides": LAYER_NORM_BF16,
+            },
         ),
         "The headline protocol on the LayerNorm critic (bfloat16 updates) with classifiers "
         "trained to keep the plug's offset from the hole in their features (not in the paper): "
@@ -228,7 +235,9 @@ EXPERIMENTS = {
         "do not tell the offset; and with the plug's orientation against the socket in those "
         "labels too (the features did not tell the socket's tilt, and the last misses were the "
         "plug stuck part-way in, leaning past the clearance); or taught by a demonstrator that "
-        "cannot see the tilt either and turns the plug with the twist it feels in the bore.",
+        "cannot see the tilt either and turns the plug with the twist it feels in the bore "
+        "(and with the reward paid once it has held 3 steps: the turned plug goes in slowly, "
+        "and a reward paid at its first image came a fraction of a millimetre short of 15 mm).",
     ),
     "peg_random_slow_actor": Experiment(
         insertion_trial,
