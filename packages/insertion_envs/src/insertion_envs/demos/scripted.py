@@ -328,30 +328,30 @@ class ScriptedInserter:
         to the centre of the hole."""
         height = float(local[2])
         lateral = local[:2].copy()
-        if torque is not None and height > self._surface - self.seated_depth:
-            shift = self.centring_compliance * (self.basis.T @ self._contact_force(torque))[:2]
+        centring = height > self._surface - self.seated_depth
+        if torque is None or not (centring or self.turn_compliance):
+            wrench = None
+        else:  # one least-squares solve for both the centring and the turn
+            wrench = self._contact_wrench(torque)
+        if wrench is not None and centring:
+            shift = self.centring_compliance * (self.basis.T @ wrench[:3])[:2]
             norm = np.linalg.norm(shift)
             if norm > self.max_centring_step:
                 shift *= self.max_centring_step / norm
             lateral += shift
-        if torque is not None and self.turn_compliance:
-            self._give_way_to_the_twist(torque)
+        if wrench is not None and self.turn_compliance:
+            self._give_way_to_the_twist(wrench[3:])
         target = np.array([lateral[0], lateral[1], height - self.insert_lead])
         return self._servo(target, self.insert_speed)
 
-    def _give_way_to_the_twist(self, torque: np.ndarray) -> None:
-        """Turn the held orientation about the contact moment at the tip: a plug leaning in
-        the bore is pressed by the wall at its tip on one side and at the rim on the other,
-        and that moment turns it towards the hole's axis."""
-        moment = self._contact_wrench(torque)[3:]
+    def _give_way_to_the_twist(self, moment: np.ndarray) -> None:
+        """Turn the held orientation about the contact ``moment`` at the tip (N m): a plug
+        leaning in the bore is pressed by the wall at its tip on one side and at the rim on the
+        other, and that moment turns it towards the hole's axis."""
         size = float(np.linalg.norm(moment))
         angle = min(self.turn_compliance * size, self.max_turn_step)
         if angle > 0:
             self.orientation = axis_angle_rotation(moment / size, angle) @ self.orientation
-
-    def _contact_force(self, torque: np.ndarray) -> np.ndarray:
-        """Force (N, world) the surroundings exert on the plug tip."""
-        return self._contact_wrench(torque)[:3]
 
     def _contact_wrench(self, torque: np.ndarray) -> np.ndarray:
         """Force (N) and moment about the tip (N m), world frame, that the surroundings exert
