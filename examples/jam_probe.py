@@ -29,7 +29,7 @@ import numpy as np
 
 import insertion_envs  # noqa: F401  (registers the envs)
 from insertion_envs.controllers import CartesianController, aligned_orientation
-from insertion_envs.demos import TILT_BLIND_TURN_COMPLIANCE, ScriptedInserter
+from insertion_envs.demos import TILT_BLIND_TURN_COMPLIANCE, ScriptedInserter, tilt_blind_kwargs
 
 CLEARANCE_MM = 0.5
 WORLD_UP = np.array([0.0, 0.0, 1.0])
@@ -82,11 +82,10 @@ def demonstrators_table(env_id: str, tilts: list[float], seeds: int) -> str:
     kinds = {
         "sees the tilt (the default)": {},
         "blind to the tilt, plug held": {"sees_tilt": False},
-        "blind, turn compliance 0.2": {"sees_tilt": False, "turn_compliance": 0.2},
-        f"blind, turn compliance {TILT_BLIND_TURN_COMPLIANCE:g} (TILT_BLIND_TURN_COMPLIANCE)": {
-            "sees_tilt": False,
-            "turn_compliance": TILT_BLIND_TURN_COMPLIANCE,
-        },
+        "blind, turn compliance 0.2": tilt_blind_kwargs(0.2),
+        f"blind, turn compliance {TILT_BLIND_TURN_COMPLIANCE:g} (TILT_BLIND_TURN_COMPLIANCE)": (
+            tilt_blind_kwargs()
+        ),
     }
     lines = ["| demonstrator | inserted | mean steps (inserted) |", "|---|---|---|"]
     for name, kwargs in kinds.items():

@@ -29,7 +29,7 @@ from training_audit import LastImage, RewardAudit
 import edriad_agent
 import insertion_envs  # noqa: F401  (registers the envs)
 from edriad_agent.runtime import update_precision
-from insertion_envs.demos import TILT_BLIND_TURN_COMPLIANCE, collect_demos, load_demos
+from insertion_envs.demos import collect_demos, load_demos, tilt_blind_kwargs
 from insertion_envs.demos.recording import episode_labels
 
 #: The agent's input groups for state (24) ++ features (8): joint positions, velocities,
@@ -70,7 +70,7 @@ class PipelineConfig:
     demos_tilt_blind: bool = False
     """Not in the paper: the positive demonstrator cannot see the socket's tilt, as the policy
     cannot: it takes the socket as level and turns the plug with the twist it feels in the
-    bore (``ScriptedInserter(sees_tilt=False, turn_compliance=TILT_BLIND_TURN_COMPLIANCE)``),
+    bore (``ScriptedInserter(**tilt_blind_kwargs())``),
     where the default one lines the plug up with the tilted hole before it goes in."""
     reward_steps: int = 1000
     """Optimiser steps per reward classifier."""
@@ -168,11 +168,7 @@ def demos_stage(paths: RunPaths, config: PipelineConfig):
     out = paths.demos
     metadata = out / "data" / "metadata.json"
     seed = config.seed if config.demo_seed is None else config.demo_seed
-    inserter = (
-        {"sees_tilt": False, "turn_compliance": TILT_BLIND_TURN_COMPLIANCE}
-        if config.demos_tilt_blind
-        else {}
-    )
+    inserter = tilt_blind_kwargs() if config.demos_tilt_blind else {}
     if metadata.exists():
         made = _recorded(metadata).get("collection", {})
         wanted = {"env_id": config.env_id, "positive": config.positive,

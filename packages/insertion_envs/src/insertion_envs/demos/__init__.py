@@ -23,6 +23,7 @@ _EXPORTS = {
     "UrdfKinematics": "urdf_kinematics",
     "ScriptedInserter": "scripted",
     "TILT_BLIND_TURN_COMPLIANCE": "scripted",
+    "tilt_blind_kwargs": "scripted",
     "NEGATIVE_STRATEGIES": "negatives",
     "make_negative": "negatives",
     "DemoDatasetError": "recording",

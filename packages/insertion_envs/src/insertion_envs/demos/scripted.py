@@ -28,6 +28,7 @@ too), turning the plug with the hole: a demonstration of what the policy can do.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -110,6 +111,12 @@ def believed_socket_x(env: InsertionEnv, axis: np.ndarray, yaw_error: float) -> 
 #: +-0.05 rad (3 reset seeds, pans +-0.15; ``examples/jam_probe.py --demonstrators``), against
 #: 20 at 0.2, 5 holding the plug as it came down, and 19 for the demonstrator that sees the tilt.
 TILT_BLIND_TURN_COMPLIANCE = 0.5
+
+
+def tilt_blind_kwargs(turn_compliance: float = TILT_BLIND_TURN_COMPLIANCE) -> dict[str, Any]:
+    """:class:`ScriptedInserter`'s arguments for a demonstrator that cannot see the tilt (as
+    a dataset's collection stats record them under ``inserter``)."""
+    return {"sees_tilt": False, "turn_compliance": float(turn_compliance)}
 
 
 #: Per-task defaults of :class:`ScriptedInserter` (by env class name), over the constructor's.
