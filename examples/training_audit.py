@@ -38,13 +38,15 @@ class RewardAudit(gym.Wrapper):
     apart; for the clip also its prongs seated (``prongs``: left then right, ``10`` for the left
     alone), its roll about the housing's x axis and its yaw about the housing's z axis
     (``roll``, ``yaw``, rad; all three empty for the peg); and the socket's pose that episode
-    (``pan``, ``tilt``, rad), so misses can be told by where the socket was. With
+    (``pan``, ``tilt``, rad), so misses can be told by where the socket was; and the first step
+    the plug was truly in (``inserted_at``, empty if never: training and evaluation count an
+    episode a success if it was in at any step, ``inserted`` is only its last one). With
     ``camera=None`` (the state-only agent, rewarded by the ground truth) only that file is
     written."""
 
     FIELDS = (
         "episode", "steps", "ended_by", "inserted", "depth_mm", "x_mm", "y_mm", "prongs", "roll",
-        "yaw", "pan", "tilt",
+        "yaw", "pan", "tilt", "inserted_at",
     )  # fmt: skip
 
     def __init__(self, env: gym.Env, camera: gym.Env | None, folder: Path):
@@ -63,7 +65,7 @@ class RewardAudit(gym.Wrapper):
             with open(self.ends_file, newline="") as f:
                 rows = list(csv.reader(f))
             # a file begun before the tip's place (or the clip's prongs, its yaw, the socket's
-            # pose) was recorded: those rows leave it empty
+            # pose, the first step in) was recorded: those rows leave it empty
             width = len(self.FIELDS)
             kept = [list(self.FIELDS)] + [
                 r + [""] * (width - len(r)) for r in rows[1:] if int(r[0]) < episodes
@@ -76,12 +78,14 @@ class RewardAudit(gym.Wrapper):
                 frame.unlink()
 
     def reset(self, **kwargs):
-        self.episode, self.steps = self.episode + 1, 0
+        self.episode, self.steps, self.inserted_at = self.episode + 1, 0, None
         return self.env.reset(**kwargs)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self.steps += 1
+        if self.inserted_at is None and info["is_success"]:
+            self.inserted_at = self.steps
         visual = self.camera is not None
         if reward > 0 and visual:
             import imageio.v3 as iio
@@ -118,6 +122,7 @@ class RewardAudit(gym.Wrapper):
             writer.writerow([
                 self.episode, self.steps, ended_by, int(inserted), f"{1000 * depth:.1f}",
                 f"{x:.1f}", f"{y:.1f}", prongs, roll, yaw, f"{pan:.4f}", f"{tilt:.4f}",
+                "" if self.inserted_at is None else self.inserted_at,
             ])  # fmt: skip
 
 

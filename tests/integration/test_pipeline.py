@@ -199,7 +199,32 @@ def test_state_only_runs_log_how_their_episodes_ended(tmp_path):
     )
     assert end["prongs"] == end["roll"] == end["yaw"] == ""  # the clip's alone
     assert float(end["pan"]) == float(end["tilt"]) == 0.0  # the fixed socket
+    assert end["inserted_at"] == ""  # never in
     assert not (tmp_path / "agent" / "rewarded_frames").exists()  # no camera, no frames
+    env.close()
+
+
+def test_episode_ends_record_the_first_step_the_plug_was_in(tmp_path):
+    """Training counts an episode a success if the plug was in at any step: the row says when,
+    also for an episode that goes on past it to the time limit."""
+    from insertion_envs.demos import ScriptedInserter
+
+    env = make_env(PipelineConfig(env_id="PegInsertFixed-v0", vision=False),
+                   audit_dir=tmp_path / "agent" / "rewarded_frames",
+                   terminate_on_success=False)  # fmt: skip
+    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(0))
+    obs, _ = env.reset(seed=0)
+    demo.reset()
+    steps, first_in, done = 0, None, False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        steps += 1
+        first_in = first_in or (steps if info["is_success"] else None)
+        done = terminated or truncated
+    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
+        (end,) = list(csv.DictReader(f))
+    assert first_in is not None and first_in < steps
+    assert end["ended_by"] == "time_limit" and end["inserted_at"] == str(first_in)
     env.close()
 
 
