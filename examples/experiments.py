@@ -221,6 +221,12 @@ EXPERIMENTS = {
                 "demos_tilt_blind": True,
                 "agent_overrides": LAYER_NORM_BF16,
             },
+            critic_layer_norm_bfloat16_offset_hold3={
+                "env_id": "PegInsertRandom-v0",
+                "reward_offset_weight": 1.0,
+                "reward_hold_steps": 3,
+                "agent_overrides": LAYER_NORM_BF16,
+            },
             critic_layer_norm_bfloat16_offset_tilt_blind_hold3={
                 "env_id": "PegInsertRandom-v0",
                 "reward_offset_weight": 1.0,
@@ -237,7 +243,8 @@ EXPERIMENTS = {
         "plug stuck part-way in, leaning past the clearance); or taught by a demonstrator that "
         "cannot see the tilt either and turns the plug with the twist it feels in the bore "
         "(and with the reward paid once it has held 3 steps: the turned plug goes in slowly, "
-        "and a reward paid at its first image came a fraction of a millimetre short of 15 mm).",
+        "and a reward paid at its first image came a fraction of a millimetre short of 15 mm); "
+        "the held reward alone, on the default demos, tells the two changes apart.",
     ),
     "peg_random_slow_actor": Experiment(
         insertion_trial,
