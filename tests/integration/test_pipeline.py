@@ -173,19 +173,30 @@ def test_reward_audit_resumes_after_the_checkpoint(tmp_path):
     env.close()
 
 
-def _one_still_episode(env_id: str, folder: Path):
-    """A state-only env with the audit, one episode of zero actions: the env and its
-    ``episode_ends.csv`` row."""
+def _one_audited_episode(env_id: str, folder: Path, policy=None, **env_kwargs):
+    """A state-only env with the audit, one episode of ``policy(obs)`` (a scripted one is made
+    on the env and reset with it; None: zero actions): the env, its ``episode_ends.csv`` row
+    and the steps' infos."""
     env = make_env(PipelineConfig(env_id=env_id, vision=False),
-                   audit_dir=folder / "agent" / "rewarded_frames")  # fmt: skip
+                   audit_dir=folder / "agent" / "rewarded_frames", **env_kwargs)  # fmt: skip
     assert env.observation_space.shape == (24,)
-    env.reset(seed=0)
-    done = False
+    act = policy(env.unwrapped) if policy is not None else lambda obs: np.zeros(7, np.float32)
+    obs, _ = env.reset(seed=0)
+    if policy is not None:
+        act.reset()
+    infos, done = [], False
     while not done:
-        _, _, terminated, truncated, _ = env.step(np.zeros(7, np.float32))
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        infos.append(info)
         done = terminated or truncated
     with open(folder / "agent" / "episode_ends.csv", newline="") as f:
         (end,) = list(csv.DictReader(f))
+    return env, end, infos
+
+
+def _one_still_episode(env_id: str, folder: Path):
+    """:func:`_one_audited_episode` of zero actions: the env and its row."""
+    env, end, _ = _one_audited_episode(env_id, folder)
     return env, end
 
 
@@ -209,20 +220,14 @@ def test_episode_ends_record_the_first_step_the_plug_was_in(tmp_path):
     also for an episode that goes on past it to the time limit."""
     from insertion_envs.demos import ScriptedInserter
 
-    env = make_env(PipelineConfig(env_id="PegInsertFixed-v0", vision=False),
-                   audit_dir=tmp_path / "agent" / "rewarded_frames",
-                   terminate_on_success=False)  # fmt: skip
-    demo = ScriptedInserter(env.unwrapped, np.random.default_rng(0))
-    obs, _ = env.reset(seed=0)
-    demo.reset()
-    steps, first_in, done = 0, None, False
-    while not done:
-        obs, _, terminated, truncated, info = env.step(demo(obs))
-        steps += 1
-        first_in = first_in or (steps if info["is_success"] else None)
-        done = terminated or truncated
-    with open(tmp_path / "agent" / "episode_ends.csv", newline="") as f:
-        (end,) = list(csv.DictReader(f))
+    def demonstrator(env):
+        return ScriptedInserter(env, np.random.default_rng(0))
+
+    env, end, infos = _one_audited_episode(
+        "PegInsertFixed-v0", tmp_path, demonstrator, terminate_on_success=False
+    )
+    steps = len(infos)
+    first_in = next((i + 1 for i, info in enumerate(infos) if info["is_success"]), None)
     assert first_in is not None and first_in < steps
     assert end["ended_by"] == "time_limit" and end["inserted_at"] == str(first_in)
     env.close()

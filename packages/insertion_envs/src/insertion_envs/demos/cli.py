@@ -17,9 +17,9 @@ import numpy as np
 def _collect(args: argparse.Namespace) -> int:
     from insertion_envs.demos.collect import collect_demos
     from insertion_envs.demos.recording import dataset_size_bytes
-    from insertion_envs.demos.scripted import TILT_BLIND_TURN_COMPLIANCE, tilt_blind_kwargs
+    from insertion_envs.demos.scripted import tilt_blind_kwargs
 
-    turn = TILT_BLIND_TURN_COMPLIANCE if args.turn_compliance is None else args.turn_compliance
+    turn = {} if args.turn_compliance is None else {"turn_compliance": args.turn_compliance}
     demos = collect_demos(
         args.env,
         positive=args.positive,
@@ -30,7 +30,7 @@ def _collect(args: argparse.Namespace) -> int:
         use_camera=not args.no_images,
         image_compression=args.image_compression,
         hold_after_success=args.hold,
-        inserter_kwargs=(tilt_blind_kwargs(turn) if args.tilt_blind else None),
+        inserter_kwargs=(tilt_blind_kwargs(**turn) if args.tilt_blind else None),
     )
     stats = demos.storage.metadata.get("collection", {})
     size = dataset_size_bytes(demos.storage.data_path)
