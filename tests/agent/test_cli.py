@@ -36,3 +36,21 @@ def test_help_and_bad_commands(capsys):
     assert "--actor-lr" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="unknown variant"):
         main(["train", "--env", "Pendulum-v1", "--variant", "nope"])
+
+
+def test_train_and_eval_on_an_env_made_by_a_function(tmp_path, capsys):
+    out = tmp_path / "run"
+    make = ["--env-fn", "agent.point_env:make_env"]
+    common = [*make, "--preset", "fast", "--out", str(out), "--no-progress-bar"]
+    assert main(["train", *common, "--total-env-steps", "60", "--updates-per-step", "1"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["env_steps"] == 60
+    assert main(["eval", "--checkpoint", str(out), *make, "--episodes", "2"]) == 0
+    assert len(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["returns"]) == 2
+    with pytest.raises(SystemExit, match="not both"):
+        main(["train", "--env", "Pendulum-v1", *make, "--out", str(tmp_path / "other")])
+
+
+def test_tune_refuses_a_repeated_space_flag():
+    with pytest.raises(SystemExit, match="after one --space"):
+        main(["tune", "x", "--space", "critic_lr=1e-4:1e-2", "--space", "actor_lr=1e-6:1e-4"])

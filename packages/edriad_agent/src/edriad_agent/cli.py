@@ -1,7 +1,7 @@
 """Command line: ``edriad train``, ``eval``, ``experiment``, ``plot`` and ``tune``.
 
     edriad train --env Pendulum-v1 --preset fast --total-env-steps 400 --out runs/pendulum
-    edriad train --env PegInsertRandom-v0 --env-module insertion_envs --demos <minari id|path>
+    edriad train --env-fn mymodule:make_env --demos <minari id|path> --observation-fn ...
     edriad train ... --resume                      # continue a killed run in --out
     edriad eval --checkpoint runs/pendulum --episodes 10
     edriad experiment peg_random --file examples/experiments.py --seeds 4 [--address ray://...]
@@ -35,6 +35,9 @@ class TrainArgs:
     """Gymnasium env id (Box observations and actions)."""
     env_module: str | None = None
     """Module to import before ``gym.make`` (e.g. ``insertion_envs``, which registers envs)."""
+    env_fn: str | None = None
+    """Instead of ``--env``: ``module:function`` returning the env, for one that needs wrapping
+    to have Box observations (the insertion envs' are a dict of joint state and image)."""
     demos: str | None = None
     """Demonstrations: a local Minari dataset id or a dataset folder."""
     observation_fn: str | None = None
@@ -60,6 +63,8 @@ class EvalArgs:
     """Env id (default: the one recorded in the checkpoint)."""
     env_module: str | None = None
     """Module to import before ``gym.make``."""
+    env_fn: str | None = None
+    """Instead of ``--env``: ``module:function`` returning the env (as for ``edriad train``)."""
     seed: int = 12345
     """Seed of the first evaluation episode (episode i uses seed + i)."""
 
@@ -80,6 +85,13 @@ def _resolve(spec: str):
     return getattr(importlib.import_module(module), attr)
 
 
+def _make_env(env: str | None, env_fn: str | None, command: str):
+    """The env id, or the env that ``env_fn`` makes (None if neither is given); not both."""
+    if env and env_fn:
+        raise SystemExit(f"edriad {command}: give --env or --env-fn, not both")
+    return _resolve(env_fn)() if env_fn else (env or None)
+
+
 def _train(argv: Sequence[str]) -> int:
     preset = _scan(argv, "preset", "paper")
     variant = _scan(argv, "variant", "edriad")
@@ -92,10 +104,11 @@ def _train(argv: Sequence[str]) -> int:
         TrainArgs, args=list(argv), default=default, prog="edriad train",
         config=(tyro.conf.OmitArgPrefixes,),
     )  # fmt: skip
-    if not args.env:
-        raise SystemExit("edriad train: --env is required")
     if args.env_module:
         importlib.import_module(args.env_module)
+    env = _make_env(args.env, args.env_fn, "train")
+    if env is None:
+        raise SystemExit("edriad train: --env (or --env-fn) is required")
     from edriad_agent.training import Trainer
 
     demos = None
@@ -104,7 +117,7 @@ def _train(argv: Sequence[str]) -> int:
 
         fn = _resolve(args.observation_fn) if args.observation_fn else None
         demos = load_minari_demos(args.demos, observation_fn=fn)
-    trainer = Trainer(args.env, args.config, demos, args.out, resume=args.resume)
+    trainer = Trainer(env, args.config, demos, args.out, resume=args.resume)
     result = trainer.train()
     summary = {k: v for k, v in dataclasses.asdict(result).items() if k != "rows"}
     summary["checkpoint"] = str(result.checkpoint)
@@ -119,11 +132,13 @@ def _eval(argv: Sequence[str]) -> int:
     from edriad_agent.checkpoint import load_checkpoint
     from edriad_agent.evaluation import evaluate, load_policy
 
-    env_id = args.env or load_checkpoint(args.checkpoint).get("env_id")
-    if not env_id:
-        raise SystemExit("edriad eval: the checkpoint records no env id; pass --env")
-    policy = load_policy(args.checkpoint, env_id)
-    result = evaluate(policy, env_id, episodes=args.episodes, seed=args.seed)
+    env = _make_env(args.env, args.env_fn, "eval")
+    if env is None:
+        env = load_checkpoint(args.checkpoint).get("env_id")
+    if env is None:
+        raise SystemExit("edriad eval: the checkpoint records no env id; pass --env or --env-fn")
+    policy = load_policy(args.checkpoint, env)
+    result = evaluate(policy, env, episodes=args.episodes, seed=args.seed)
     print(json.dumps(dataclasses.asdict(result)))
     return 0
 
@@ -182,6 +197,9 @@ class TuneArgs:
 
 
 def _tune(argv: Sequence[str]) -> int:
+    if sum(a == "--space" or a.startswith("--space=") for a in argv) > 1:
+        # a repeated flag would keep only its last dimensions, silently
+        raise SystemExit("edriad tune: give every dimension after one --space (--space a=.. b=..)")
     args = tyro.cli(TuneArgs, args=list(argv), prog="edriad tune")
     from edriad_agent.tuning import Range, tune_experiment
 
