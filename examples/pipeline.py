@@ -170,7 +170,14 @@ def demos_stage(paths: RunPaths, config: PipelineConfig):
     seed = config.seed if config.demo_seed is None else config.demo_seed
     inserter = tilt_blind_kwargs() if config.demos_tilt_blind else {}
     if metadata.exists():
-        made = _recorded(metadata).get("collection", {})
+        recorded = _recorded(metadata)
+        if recorded and "collection" not in recorded:
+            # the dataset's metadata is written first, its collection record last
+            raise ValueError(
+                f"{out} holds a demo collection that did not finish (its metadata records no "
+                f"collection); remove {out} to collect the demos again"
+            )
+        made = recorded.get("collection", {})
         wanted = {"env_id": config.env_id, "positive": config.positive,
                   "negative": config.negative, "seed": seed, "inserter": inserter}  # fmt: skip
         refuse_other_settings(out, made, wanted)

@@ -168,6 +168,28 @@ def test_corrupt_or_truncated_checkpoint_is_named_and_kept(tmp_path):
         assert path.read_bytes() == broken  # left as it was found
 
 
+def test_a_policy_refuses_observations_it_was_not_trained_on(tmp_path):
+    Trainer(make_env(), cfg(total_env_steps=20, pretrain_updates=5), None, tmp_path).train()
+    policy = load_policy(tmp_path, make_env())
+    with pytest.raises(ValueError, match="3 values .* takes 2"):
+        policy(np.zeros(3, np.float32))
+    with pytest.raises(ValueError, match="1 values"):
+        policy(np.zeros(1, np.float32))  # would broadcast, silently
+    with pytest.raises(TypeError, match="dict observation"):
+        policy({"state": np.zeros(2, np.float32)})
+    with pytest.raises(ValueError, match="obs/act dims"):
+        load_policy(tmp_path, gym.make("MountainCarContinuous-v0"))
+    dict_env = gym.wrappers.TransformObservation(
+        make_env(), lambda o: {"state": o}, gym.spaces.Dict({"state": make_env().observation_space})
+    )
+    with pytest.raises(TypeError, match="Box observation space"):
+        load_policy(tmp_path, dict_env)
+    if "EdriadTestPointGoalTwin-v0" not in gym.registry:
+        gym.register("EdriadTestPointGoalTwin-v0", entry_point=type(make_env().unwrapped))
+    with pytest.warns(UserWarning, match="trained on EdriadTestPointGoal-v0"):
+        load_policy(tmp_path, "EdriadTestPointGoalTwin-v0")  # the same dims, another task
+
+
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_every_variant_runs(variant):
     config = with_variant(cfg(total_env_steps=40, pretrain_updates=10), variant)

@@ -365,6 +365,17 @@ def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named
     assert sorted(p.name for p in tiny_run.rglob("*")) == before  # nothing lost or added
 
 
+def test_demos_stage_refuses_a_collection_that_did_not_finish(tiny_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run / "demos", run / "demos")
+    metadata = run / "demos" / "data" / "metadata.json"
+    recorded = json.loads(metadata.read_text())
+    metadata.write_text(json.dumps({k: v for k, v in recorded.items() if k != "collection"}))
+    with pytest.raises(ValueError, match="did not finish"):
+        demos_stage(RunPaths(run), PipelineConfig(**TINY))
+    assert (run / "demos" / "data" / "metadata.json").exists()  # left as found
+
+
 def test_an_experiment_trial_of_another_seed_reuses_the_shared_demos(tiny_run, tmp_path):
     """Every seed's trial trains on the experiment's one teaching (demo seed 0)."""
     from experiments import insertion_trial, shared_name

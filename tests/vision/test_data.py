@@ -45,6 +45,9 @@ def test_folder_round_trip(tmp_path):
     np.testing.assert_array_equal(d.inserted, np.concatenate([e["inserted"] for e in eps]))
     np.testing.assert_array_equal(d.images, np.concatenate([e["image"] for e in eps]))  # lossless
     assert d.pan is not None
+    with pytest.raises(DataError, match="not empty"):
+        make_folder_dataset(root, 1, 1)  # a folder that holds a dataset is never written over
+    assert load_data(str(root)).images.shape == (12, 128, 128, 3)
 
 
 def test_folder_errors(tmp_path):

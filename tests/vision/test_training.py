@@ -13,6 +13,15 @@ from reward_vision.model import images_to_tensor
 from reward_vision.training import train_model
 
 
+def test_cli_train_refuses_a_folder_that_holds_models(tmp_path, capsys):
+    out = tmp_path / "model"
+    out.mkdir()
+    (out / "config.json").write_text("{}")
+    assert main(["train", "--data", str(tmp_path / "none"), "--out", str(out)]) == 2
+    assert "already holds reward models" in capsys.readouterr().err
+    assert (out / "config.json").read_text() == "{}"
+
+
 def test_cli_train_then_eval(tiny_dataset_id, tmp_path, capsys):
     out = tmp_path / "model"
     args = ["train", "--data", tiny_dataset_id, "--out", str(out), "--steps", "6"]

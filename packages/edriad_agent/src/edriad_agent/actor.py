@@ -42,6 +42,11 @@ class ExplorationNoise:
 
 
 def check_obs(obs: np.ndarray, where: str) -> np.ndarray:
+    if isinstance(obs, dict):
+        raise TypeError(
+            f"{where}: a dict observation ({sorted(obs)}); the agent takes a flat array (wrap "
+            "the env so that its observations are a Box)"
+        )
     arr = np.asarray(obs, dtype=np.float32).reshape(-1)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{where}: observation contains NaN or infinite values: {arr}")
@@ -63,7 +68,13 @@ class Policy:
 
     def agent_action(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action in the agent's [-1, 1] units."""
-        x = torch.from_numpy(self.normalizer(check_obs(obs, "policy input"))[None])
+        arr = check_obs(obs, "policy input")
+        if arr.size != self.normalizer.offset.size:
+            raise ValueError(
+                f"policy input: {arr.size} values (shape {np.shape(obs)}), the policy takes "
+                f"{self.normalizer.offset.size}"
+            )
+        x = torch.from_numpy(self.normalizer(arr)[None])
         with torch.no_grad():
             return self.actor(x)[0].double().numpy()
 

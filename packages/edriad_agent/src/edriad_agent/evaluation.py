@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -15,6 +16,7 @@ from edriad_agent.config import EDRIADConfig
 from edriad_agent.networks import Actor
 from edriad_agent.normalization import ObservationNormalizer
 from edriad_agent.policy_average import deployed_actor_state
+from edriad_agent.training import check_spaces
 
 
 @dataclass
@@ -61,12 +63,19 @@ def load_policy(checkpoint: str | os.PathLike, env: gym.Env | str) -> Policy:
     """The greedy policy stored in a training checkpoint (file or run folder), for ``env``: the
     averaged actor where the run kept one (``policy_average_env_steps``), else the actor."""
     env = gym.make(env) if isinstance(env, str) else env
+    env_dims = check_spaces(env)
     state = load_checkpoint(checkpoint)
     config = EDRIADConfig.from_dict(state["config"])
     obs_dim, act_dim = int(state["obs_dim"]), int(state["act_dim"])
-    env_dims = (int(np.prod(env.observation_space.shape)), int(np.prod(env.action_space.shape)))
     if env_dims != (obs_dim, act_dim):
         raise ValueError(f"checkpoint is for obs/act dims {(obs_dim, act_dim)}, env has {env_dims}")
+    trained_on, env_id = state.get("env_id"), env.spec.id if env.spec else None
+    if trained_on and env_id and trained_on != env_id:
+        # the same dims do not make the same task (the peg's and the clip's envs have them)
+        warnings.warn(
+            f"{checkpoint} was trained on {trained_on}; its policy now runs on {env_id}",
+            stacklevel=2,
+        )
     actor = Actor(obs_dim, act_dim, config.actor_hidden)
     actor.load_state_dict(deployed_actor_state(state["learner"]))
     actor.eval()

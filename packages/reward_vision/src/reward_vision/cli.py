@@ -46,6 +46,11 @@ def print_metrics(m: dict) -> None:
 
 
 def cmd_train(a: argparse.Namespace) -> int:
+    if (Path(a.out) / "config.json").exists():
+        raise ModelDirError(
+            f"{a.out} already holds reward models; choose another --out or remove them "
+            "(nothing was trained or written)"
+        )
     data = load_data(a.data, a.kind)
     cfg = TrainConfig(
         steps=a.steps,

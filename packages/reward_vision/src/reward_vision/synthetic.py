@@ -24,6 +24,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .data import DataError
+
 
 class SquareSocketEnv(gym.Env):
     """Fake insertion env: move a hand (2-D velocity) until the plug sits in the socket."""
@@ -247,8 +249,11 @@ def make_minari_dataset(
 def make_folder_dataset(
     root: str | Path, n_positive: int, n_negative: int, seed: int = 0, steps: int = 30
 ) -> Path:
-    """Write scripted demos in the real-robot folder format: images/*.png + labels.csv."""
+    """Write scripted demos in the real-robot folder format: images/*.png + labels.csv, into a
+    new or empty folder (``DataError`` for one that holds anything: it may be a real dataset)."""
     root = Path(root)
+    if root.exists() and any(root.iterdir()):
+        raise DataError(f"{root} is not empty; write the synthetic dataset to a new folder")
     (root / "images").mkdir(parents=True, exist_ok=True)
     with open(root / "labels.csv", "w", newline="") as fh:
         w = csv.writer(fh)
