@@ -32,6 +32,16 @@ def test_minari_dict_observations_need_observation_fn():
     assert ep.observations.shape == (5, 2) and ep.observations[1, 0] == 4
 
 
+def test_minari_episode_and_demo_errors_name_the_problem():
+    episode = _fake_episode(4)
+    episode.actions = np.zeros((5, 2))  # one per observation, not per step
+    with pytest.raises(ValueError, match="4 rewards but 5 actions"):
+        episode_from_minari(episode)
+    infos = {"positive": np.ones(5, bool), "progress": np.array([0, 0.2, np.nan, 0.8, 1.0])}
+    with pytest.raises(ValueError, match=r"progress must lie in \[0, 1\]"):
+        episode_from_minari(_fake_episode(4, infos=infos))
+
+
 def test_minari_infos_positive_and_progress():
     t = 4
     infos = {"positive": np.zeros(t + 1, bool), "progress": np.linspace(0, 1, t + 1)}

@@ -162,6 +162,10 @@ def test_out_of_range_actions_are_clipped(env_id):
         ({"render_width": 0}, "render_width"),
         ({"render_height": 240.5}, "render_height"),
         ({"image_size": -128}, "image_size"),
+        ({"timestep": 0.0}, "timestep"),
+        ({"timestep": 0.02}, "timestep"),  # longer than a tick: the arm would never move
+        ({"timestep": 0.003}, "timestep"),  # 3 ms: a 9 ms tick
+        ({"workspace_half_extent": (0.3, 0.3)}, "workspace_half_extent"),
     ],
 )
 @pytest.mark.parametrize("env_id", FIXED_IDS)

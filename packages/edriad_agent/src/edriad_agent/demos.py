@@ -64,6 +64,8 @@ class DemoEpisode:
             self.progress = np.asarray(self.progress, dtype=np.float32).reshape(-1)
             if self.progress.shape != (t,):
                 raise ValueError(f"demo progress must have shape ({t},)")
+            if not np.all((self.progress >= 0.0) & (self.progress <= 1.0)):  # NaN fails too
+                raise ValueError("demo progress must lie in [0, 1] (the fraction of the episode)")
         for name in ("observations", "actions", "rewards"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"demo {name} contain NaN or infinite values")
@@ -110,6 +112,14 @@ def _info_array(infos: Any, key: str, t: int) -> np.ndarray | None:
     return arr
 
 
+def _per_step(values: Any, t: int, name: str) -> np.ndarray:
+    """(t, k) float32 of an episode's per-step ``values``; their count is checked first."""
+    arr = np.asarray(values, dtype=np.float32)
+    if len(arr) != t:
+        raise ValueError(f"the episode has {t} rewards but {len(arr)} {name}")
+    return arr.reshape(t, -1)
+
+
 def episode_from_minari(episode: Any, observation_fn: ObservationFn | None = None) -> DemoEpisode:
     """Convert one ``minari.EpisodeData`` to a :class:`DemoEpisode`."""
     raw = episode.observations
@@ -129,7 +139,7 @@ def episode_from_minari(episode: Any, observation_fn: ObservationFn | None = Non
     progress = _info_array(episode.infos, "progress", t)
     return DemoEpisode(
         observations=obs,
-        actions=np.asarray(episode.actions, dtype=np.float32).reshape(t, -1),
+        actions=_per_step(episode.actions, t, "actions"),
         rewards=rewards,
         terminations=np.asarray(episode.terminations),
         truncations=np.asarray(episode.truncations),

@@ -84,6 +84,16 @@ class InsertionEnv(gym.Env, EzPickle):
                 raise ValueError(f"{name} must be (low, high) with low <= high, got {(lo, hi)}")
         if compliance < 0:
             raise ValueError(f"compliance must be >= 0, got {compliance}")
+        ticks = 1.0 / (RATE_HZ * timestep) if timestep > 0 else 0.0
+        if ticks < 1 or abs(ticks - round(ticks)) > 1e-6:
+            # the admittance layer ticks at RATE_HZ on a whole number of physics steps
+            raise ValueError(
+                f"timestep must divide the {1000 / RATE_HZ:g} ms admittance tick into a whole "
+                f"number of physics steps, got {timestep!r}"
+            )
+        shape = np.shape(workspace_half_extent)
+        if shape != (3,):
+            raise ValueError(f"workspace_half_extent must be (x, y, z) half-widths, got {shape}")
         for name, size in (
             ("render_width", render_width), ("render_height", render_height),
             ("image_size", image_size),
