@@ -68,7 +68,9 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     env.close()
     # the clip has the peg's spaces: the same policy, on a turned housing, reports its yaw
     clip = make_env(dataclasses.replace(config, env_id="ClipInsertRandom-v0"))
-    r = landing_audit.rollout(edriad_agent.load_policy(paths.agent, clip), clip, seed=3)
+    with pytest.warns(UserWarning, match="trained on PegInsertFixed-v0"):
+        policy = edriad_agent.load_policy(paths.agent, clip)
+    r = landing_audit.rollout(policy, clip, seed=3)
     assert r["pan"] == clip.unwrapped.socket_pose["pan"] != 0.0
     assert r["tilt"] == clip.unwrapped.socket_pose["tilt"]
     assert r["lean_at_end"] == pytest.approx(clip.unwrapped.plug_axis_in_socket_frame()[:2],
@@ -78,8 +80,7 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     assert len(r["yaw_by_step"]) == r["steps"] and r["yaw_by_step"][-1] == r["yaw_at_end"]
     assert "| " + f"{r['pan']:+.3f}" + " | " in landing_audit.markdown([r])
     # the counterfactual wrist squares the clip that the policy alone leaves turned
-    squared = landing_audit.rollout(edriad_agent.load_policy(paths.agent, clip), clip, seed=3,
-                                    square_wrist=True)  # fmt: skip
+    squared = landing_audit.rollout(policy, clip, seed=3, square_wrist=True)
     assert abs(r["yaw_at_end"]) > 0.1 and abs(squared["yaw_at_end"]) < 0.01
     clip.close()
 

@@ -72,9 +72,10 @@ def test_policy_audit_runs_the_episode_past_the_first_reward(clip_checkpoint, ca
         assert r["prongs_seated"] == (0, 0) and -60.0 < r["depth_mm"] < -40.0
         assert abs(r["roll"]) < 0.05 and abs(r["x_mm"]) < 10.0 and abs(r["y_mm"]) < 10.0
     # the peg has no prongs and no roll (the agent's spaces are the same: state ++ 8, 7 joints)
-    (peg,) = policy_audit.policy_episodes(
-        clip_checkpoint, constant_ensemble(3.0, 4.0), "PegInsertFixed-v0", 1, 7, after=2
-    )
+    with pytest.warns(UserWarning, match="trained on ClipInsertFixed-v0"):
+        (peg,) = policy_audit.policy_episodes(
+            clip_checkpoint, constant_ensemble(3.0, 4.0), "PegInsertFixed-v0", 1, 7, after=2
+        )
     assert peg["kind"] == "false" and peg["prongs_seated"] == () and np.isnan(peg["roll"])
     policy_audit.print_policy_rows([peg])
     assert "  k=0: 0 of 1 (1 not seated, 0 not rewarded or stopped before)" in (
