@@ -1,11 +1,19 @@
 """Loaders (Minari dataset, image folder) and the episode-level split."""
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from reward_vision.data import DataError, LabelledImages, load_data, load_folder, split_episodes
+from reward_vision.data import (
+    DataError,
+    LabelledImages,
+    load_data,
+    load_folder,
+    load_minari,
+    split_episodes,
+)
 from reward_vision.synthetic import make_folder_dataset, scripted_episodes
 
 
@@ -59,6 +67,31 @@ def test_folder_errors(tmp_path):
     (tmp_path / "labels.csv").write_text("file,episode,inserted\na.png,0,1\n")
     with pytest.raises(DataError, match="cannot read image"):
         load_folder(tmp_path)
+
+
+def test_folder_rows_that_cannot_be_read_are_named(tmp_path):
+    root = make_folder_dataset(tmp_path / "robot", 1, 1, seed=3, steps=2)
+    labels = (root / "labels.csv").read_text().splitlines()
+    labels[2] = labels[2].replace(",0,", ",first,", 1)  # the episode column
+    (root / "labels.csv").write_text("\n".join(labels) + "\n")
+    with pytest.raises(DataError, match="the row of ep000_001.png: invalid literal"):
+        load_folder(root)
+
+
+def test_minari_images_must_be_uint8(monkeypatch):
+    minari = pytest.importorskip("minari")
+    t = 3
+    episode = SimpleNamespace(
+        id=0, observations={"image": np.zeros((t, 128, 128, 3), np.float32)},
+        infos={"inserted": np.zeros(t, bool)},
+    )  # fmt: skip
+    dataset = SimpleNamespace(
+        storage=SimpleNamespace(get_episode_metadata=lambda ids: [{"id": 0}]),
+        episode_indices=[0], iterate_episodes=lambda: iter([episode]),
+    )  # fmt: skip
+    monkeypatch.setattr(minari, "load_dataset", lambda _id: dataset)
+    with pytest.raises(DataError, match="episode 0: images are float32, expected uint8"):
+        load_minari("some/float-images-v0")
 
 
 def test_split_holds_out_whole_episodes_of_both_kinds(tiny_data):

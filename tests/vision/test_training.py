@@ -22,6 +22,16 @@ def test_cli_train_refuses_a_folder_that_holds_models(tmp_path, capsys):
     assert (out / "config.json").read_text() == "{}"
 
 
+@pytest.mark.parametrize(
+    "change, named",
+    [({"steps": 0}, "steps"), ({"batch_size": 0}, "batch_size"), ({"lr": 0.0}, "lr"),
+     ({"seeds": ()}, "seeds")],
+)  # fmt: skip
+def test_train_config_refuses_settings_that_cannot_train(change, named):
+    with pytest.raises(ValueError, match=named):
+        TrainConfig(**change)
+
+
 def test_cli_train_then_eval(tiny_dataset_id, tmp_path, capsys):
     out = tmp_path / "model"
     args = ["train", "--data", tiny_dataset_id, "--out", str(out), "--steps", "6"]

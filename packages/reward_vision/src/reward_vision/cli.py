@@ -51,17 +51,20 @@ def cmd_train(a: argparse.Namespace) -> int:
             f"{a.out} already holds reward models; choose another --out or remove them "
             "(nothing was trained or written)"
         )
+    try:
+        cfg = TrainConfig(
+            steps=a.steps,
+            batch_size=a.batch_size,
+            lr=a.lr,
+            seeds=tuple(a.seeds),
+            val_fraction=a.val_fraction,
+            split_seed=a.split_seed,
+            balanced=not a.uniform,
+            num_threads=a.threads or None,
+        )
+    except ValueError as e:
+        raise SystemExit(f"reward-vision train: {e}") from None
     data = load_data(a.data, a.kind)
-    cfg = TrainConfig(
-        steps=a.steps,
-        batch_size=a.batch_size,
-        lr=a.lr,
-        seeds=tuple(a.seeds),
-        val_fraction=a.val_fraction,
-        split_seed=a.split_seed,
-        balanced=not a.uniform,
-        num_threads=a.threads or None,
-    )
     print(
         f"{len(data)} images ({int(data.inserted.sum())} inserted) in "
         f"{len(data.episode_ids)} episodes from {data.source}"

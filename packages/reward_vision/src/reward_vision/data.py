@@ -131,7 +131,15 @@ def load_minari(data: str) -> LabelledImages:
             pans.append(np.asarray(pose["pan"], np.float32).reshape(-1))
         else:
             have_pan = False
-        images.append(img.astype(np.uint8, copy=False))
+        if img.dtype != np.uint8:
+            # a cast would turn images in [0, 1] black, silently
+            raise DataError(f"episode {ep.id}: images are {img.dtype}, expected uint8 RGB")
+        if images and img.shape[1:] != images[0].shape[1:]:
+            raise DataError(
+                f"episode {ep.id}: images are {img.shape[1:]}, the first episode's "
+                f"{images[0].shape[1:]}"
+            )
+        images.append(img)
         inserted.append(lab)
         episodes.append(np.full(len(img), ep.id, np.int64))
         strategies.append(metadata.get(int(ep.id), {}).get("strategy"))
@@ -181,10 +189,13 @@ def load_folder(root: str | Path) -> LabelledImages:
         if images and img.shape != images[0].shape:
             raise DataError(f"{path} is {img.shape}, the first image is {images[0].shape}")
         images.append(img)
-        inserted.append(_parse_bool(r["inserted"]))
-        episodes.append(int(r["episode"]))
-        if have_pan:
-            pans.append(float(r["pan"]))
+        try:
+            inserted.append(_parse_bool(r["inserted"]))
+            episodes.append(int(r["episode"]))
+            if have_pan:
+                pans.append(float(r["pan"]))
+        except (DataError, TypeError, ValueError) as e:
+            raise DataError(f"{labels_path}, the row of {r['file']}: {e}") from None
     return LabelledImages(
         np.stack(images),
         np.array(inserted, bool),

@@ -68,6 +68,15 @@ class TrainConfig:
     was 2-3x faster than two on this project's shared 2-core machine (145-200 ms against 380-520
     ms per step with other jobs running)."""
 
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size"):
+            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        if not self.seeds:
+            raise ValueError("seeds must name at least one model")
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["seeds"] = list(self.seeds)
