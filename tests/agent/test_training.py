@@ -188,6 +188,8 @@ def test_a_policy_refuses_observations_it_was_not_trained_on(tmp_path):
         gym.register("EdriadTestPointGoalTwin-v0", entry_point=type(make_env().unwrapped))
     with pytest.warns(UserWarning, match="trained on EdriadTestPointGoal-v0"):
         load_policy(tmp_path, "EdriadTestPointGoalTwin-v0")  # the same dims, another task
+    with pytest.raises(ValueError, match="episodes must be a positive integer"):
+        evaluate(policy, make_env(), episodes=0)
 
 
 @pytest.mark.parametrize("variant", sorted(VARIANTS))

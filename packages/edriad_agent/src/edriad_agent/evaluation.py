@@ -36,6 +36,8 @@ def evaluate(
 ) -> EvalResult:
     """Run ``episodes`` episodes with ``policy`` (obs -> env action). Success as in training:
     any ``info["is_success"]``, falling back to reward > 0."""
+    if int(episodes) != episodes or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     env = gym.make(env) if isinstance(env, str) else env
     returns, lengths, successes = [], [], []
     for i in range(episodes):
