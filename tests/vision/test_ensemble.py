@@ -90,6 +90,19 @@ def test_weights_of_another_architecture(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps(cfg))
     with pytest.raises(ModelDirError, match="does not match the architecture"):
         RewardEnsemble.load(tmp_path)
+    cfg["architecture"]["image_size"] = 8  # too small for its convolutions
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ModelDirError, match="architecture cannot be built: image_size 8"):
+        RewardEnsemble.load(tmp_path)
+
+
+def test_weights_the_config_records_no_checksum_of(tmp_path):
+    constant_ensemble(3.0, 1.0).save(tmp_path)
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    del cfg["files"]["model_1.safetensors"]
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ModelDirError, match="records no checksum of model_1.safetensors"):
+        RewardEnsemble.load(tmp_path)
 
 
 @pytest.mark.parametrize(

@@ -270,7 +270,7 @@ class RewardEnsemble:
             arch = ArchitectureConfig.from_dict(config["architecture"])
             n = int(config["num_models"])
             files = config["files"]
-        except (KeyError, TypeError) as e:
+        except (KeyError, TypeError, ValueError) as e:
             raise ModelDirError(f"{cfg_path}: missing or malformed entry {e}") from e
         models = []
         for i in range(n):
@@ -279,12 +279,17 @@ class RewardEnsemble:
             if not path.is_file():
                 raise ModelDirError(f"weights file {path} is missing")
             expected = files.get(name, {}).get("sha256")
+            if expected is None:
+                raise ModelDirError(f"{cfg_path} records no checksum of {name}")
             actual = sha256_file(path)
             if expected != actual:
                 raise ModelDirError(
                     f"checksum mismatch for {path}: config.json says {expected}, file is {actual}"
                 )
-            model = InsertionClassifier(arch)
+            try:
+                model = InsertionClassifier(arch)
+            except ValueError as e:
+                raise ModelDirError(f"{cfg_path}: its architecture cannot be built: {e}") from e
             state = load_file(str(path))
             try:
                 model.load_state_dict(state)
