@@ -174,6 +174,18 @@ def test_bad_constructor_arguments(env_id, kwargs, message):
         gym.make(env_id, **kwargs)
 
 
+@pytest.mark.parametrize(
+    "pose", [{"pan": 0.1}, {"pan": "left", "tilt": 0.0}, (0.1, 0.0), {"pan": np.nan, "tilt": 0.0}]
+)
+def test_a_socket_pose_option_that_is_not_pan_and_tilt_is_named(pose):
+    env = gym.make("PegInsertFixed-v0", use_camera=False)
+    with pytest.raises(ValueError, match=r"options\['socket_pose'\] must be"):
+        env.reset(seed=0, options={"socket_pose": pose})
+    env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": -0.02}})
+    assert env.unwrapped.socket_pose == {"pan": 0.1, "tilt": -0.02}
+    env.close()
+
+
 @pytest.mark.parametrize("env_id", FIXED_IDS)
 def test_rgb_array_render(env_id):
     env = gym.make(env_id, render_mode="rgb_array", use_camera=False)

@@ -183,7 +183,14 @@ class InsertionEnv(gym.Env, EzPickle):
             pan = self.np_random.uniform(*self.pan_range)
             tilt = self.np_random.uniform(*self.tilt_range)
         else:
-            pan, tilt = float(pose["pan"]), float(pose["tilt"])
+            try:
+                pan, tilt = float(pose["pan"]), float(pose["tilt"])
+            except (KeyError, TypeError, ValueError):
+                raise ValueError(
+                    f"options['socket_pose'] must be {{'pan': rad, 'tilt': rad}}, got {pose!r}"
+                ) from None
+            if not np.isfinite([pan, tilt]).all():
+                raise ValueError(f"options['socket_pose'] must be finite, got {pose!r}")
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self.set_socket_pose(pan, tilt)
