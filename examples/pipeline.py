@@ -98,6 +98,15 @@ class PipelineConfig:
     """Agent hyperparameters; ``total_env_steps`` sets the schedule's length."""
 
     def __post_init__(self):
+        # everything the stages would refuse is refused here, before any demo is collected
+        try:
+            gym.spec(self.env_id)
+        except gym.error.Error as error:
+            raise ValueError(f"env_id {self.env_id!r}: {error}") from None
+        for name, least in (("positive", 1), ("negative", 0), ("eval_episodes", 1)):
+            value = getattr(self, name)
+            if int(value) != value or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
         if self.reward_offset_orientation and not self.reward_offset_weight:
             raise ValueError(
                 "reward_offset_orientation adds labels to the offset loss: "
@@ -105,9 +114,10 @@ class PipelineConfig:
             )
         if not self.reward_offset_weight >= 0:
             raise ValueError(f"reward_offset_weight must be >= 0, got {self.reward_offset_weight}")
-        from reward_vision import RewardHold
+        from reward_vision import RewardHold, TrainConfig
 
-        RewardHold(self.reward_hold_steps)  # refuses a bad hold before any demo is collected
+        RewardHold(self.reward_hold_steps)
+        TrainConfig(steps=self.reward_steps)
 
 
 @dataclass(frozen=True)

@@ -341,7 +341,9 @@ def test_main_job_takes_the_clip_headlines_reward_settings():
     [(["--reward-offset-weight", "0", "--reward-offset-orientation"], "reward_offset_weight"),
      (["--reward-hold-steps", "0"], "hold_steps"),
      (["--reward-offset-weight", "-1"], "reward_offset_weight"),
-     (["--policy-average-steps", "-1"], "policy_average_env_steps")],
+     (["--policy-average-steps", "-1"], "policy_average_env_steps"),
+     (["--env", "PegInsertNowhere-v0"], "PegInsertNowhere-v0"), (["--positive", "0"], "positive"),
+     (["--eval-episodes", "0"], "eval_episodes"), (["--reward-steps", "0"], "steps")],
 )  # fmt: skip
 def test_main_job_refuses_bad_settings_before_it_starts(bad, named, tmp_path, capsys):
     with pytest.raises(SystemExit):
