@@ -69,10 +69,10 @@ class Policy:
     def agent_action(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action in the agent's [-1, 1] units."""
         arr = check_obs(obs, "policy input")
-        if arr.size != self.normalizer.offset.size:
+        if arr.size != self.normalizer.dim:
             raise ValueError(
                 f"policy input: {arr.size} values (shape {np.shape(obs)}), the policy takes "
-                f"{self.normalizer.offset.size}"
+                f"{self.normalizer.dim}"
             )
         x = torch.from_numpy(self.normalizer(arr)[None])
         with torch.no_grad():
