@@ -9,7 +9,12 @@ PACKAGES := $(patsubst %/pyproject.toml,%,$(wildcard packages/*/pyproject.toml))
 EXTRAS := packages/edriad_agent[minari,sweep] packages/reward_vision[minari]
 STAMP := $(VENV)/.installed
 # Rendering is headless unless a display is present.
+ifeq ($(DISPLAY),)
 export MUJOCO_GL ?= egl
+endif
+# Where torch comes from: empty takes pip's configured index; on a Linux machine whose index is
+# PyPI, `make TORCH_INDEX=https://download.pytorch.org/whl/cpu` avoids the multi-GB CUDA build.
+TORCH_INDEX ?=
 
 .PHONY: install test test-slow bench lint format demo clean
 
@@ -18,8 +23,8 @@ install: $(STAMP)
 $(STAMP): requirements-dev.txt $(addsuffix /pyproject.toml,$(PACKAGES))
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	# The CPU build of torch first, pinned, so that no dependency pulls a CUDA build.
-	$(PY) -m pip install --quiet torch==2.13.0
+	# torch first, pinned, so that no dependency pulls another build of it.
+	$(PY) -m pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(PY) -m pip install --quiet -r requirements-dev.txt $(addprefix -e ,$(PACKAGES))
 	$(PY) -m pip install --quiet $(addprefix -e ,$(EXTRAS))
 	touch $@

@@ -353,6 +353,31 @@ def test_collect_cli_records_a_tilt_blind_demonstrator(tmp_path):
     assert metadata["collection"]["inserter"] == {"sees_tilt": False, "turn_compliance": 0.3}
 
 
+def test_collect_demos_takes_only_the_negative_strategies_named(tmp_path):
+    demos = collect_demos("PegInsertFixed-v0", 0, 3, out=tmp_path / "neg", use_camera=False,
+                          progress=False, negative_strategies=["hover", "stop_short"])  # fmt: skip
+    taken = [m["strategy"] for m in demos.storage.get_episode_metadata(range(3))]
+    assert taken == ["hover", "stop_short", "hover"]
+    collection = demos.storage.metadata["collection"]
+    assert collection["negative_strategies"] == ["hover", "stop_short"]
+
+
+@pytest.mark.parametrize("names", [["hover", "no_such"], [], ["rolled_jab_left"]])
+def test_collect_demos_refuses_unknown_negative_strategies_before_writing(tmp_path, names):
+    with pytest.raises(ValueError, match="choose from"):
+        collect_demos("PegInsertFixed-v0", 0, 2, out=tmp_path / "neg", use_camera=False,
+                      progress=False, negative_strategies=names)  # fmt: skip
+    assert not (tmp_path / "neg").exists()
+
+
+def test_collect_cli_names_an_unknown_negative_strategy(tmp_path, capsys):
+    args = ["collect", "--env", "PegInsertFixed-v0", "--positive", "0", "--negative", "1",
+            "--no-images", "--negative-strategies", "hovr"]  # fmt: skip
+    args += ["--out", str(tmp_path / "x")]
+    assert cli_main(args) == 1
+    assert "unknown ['hovr']" in capsys.readouterr().err
+
+
 def test_collect_demos_by_id_loads_with_minari():
     import minari
 

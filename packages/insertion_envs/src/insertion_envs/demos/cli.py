@@ -31,6 +31,7 @@ def _collect(args: argparse.Namespace) -> int:
         image_compression=args.image_compression,
         hold_after_success=args.hold,
         inserter_kwargs=(tilt_blind_kwargs(**turn) if args.tilt_blind else None),
+        negative_strategies=args.negative_strategies,
     )
     stats = demos.storage.metadata.get("collection", {})
     size = dataset_size_bytes(demos.storage.data_path)
@@ -115,6 +116,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --tilt-blind: rad of turn per N m of contact moment, per step (default: "
         "insertion_envs.demos.TILT_BLIND_TURN_COMPLIANCE)",
     )
+    collect.add_argument(
+        "--negative-strategies",
+        nargs="+",
+        metavar="NAME",
+        help="the failure strategies the negatives take in turn (default: all of the task's, "
+        "insertion_envs.demos.negatives.NEGATIVE_STRATEGIES)",
+    )
     collect.set_defaults(func=_collect)
 
     show = sub.add_parser("show", help="replay an episode's images to a GIF or video")
@@ -146,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return int(args.func(args))
-    except (DemoDatasetError, FileExistsError) as err:
+    except (DemoDatasetError, FileExistsError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -17,7 +18,7 @@ import minari
 import numpy as np
 
 import insertion_envs  # noqa: F401  (registers the env ids)
-from insertion_envs.demos.negatives import strategies_for
+from insertion_envs.demos.negatives import NegativeDemonstrator, strategies_for
 from insertion_envs.demos.recording import DemoRecorder, ImageCompression
 from insertion_envs.demos.scripted import ScriptedInserter
 
@@ -61,6 +62,24 @@ def run_episode(
     }
 
 
+def _chosen_strategies(
+    env_id: str, names: Sequence[str] | None
+) -> dict[str, type[NegativeDemonstrator]]:
+    strategies = strategies_for(env_id)
+    if names is None:
+        return strategies
+    if isinstance(names, str):  # one name, not its letters
+        names = [names]
+    unknown = [name for name in names if name not in strategies]
+    if unknown or not names:
+        raise ValueError(
+            f"negative_strategies {list(names)} for {env_id}: "
+            + (f"unknown {unknown}; " if unknown else "none given; ")
+            + f"choose from {list(strategies)}"
+        )
+    return {name: strategies[name] for name in dict.fromkeys(names)}
+
+
 def collect_demos(
     env_id: str = "PegInsertRandom-v0",
     positive: int = 25,
@@ -75,6 +94,7 @@ def collect_demos(
     env_kwargs: dict[str, Any] | None = None,
     hold_after_success: int = 8,
     inserter_kwargs: dict[str, Any] | None = None,
+    negative_strategies: Sequence[str] | None = None,
 ) -> minari.MinariDataset:
     """Collect ``positive`` + ``negative`` scripted demonstrations of ``env_id`` into a new
     Minari dataset at ``out`` (or under ``$MINARI_DATASETS_PATH`` by ``dataset_id``).
@@ -84,11 +104,15 @@ def collect_demos(
     plug in for ``hold_after_success`` steps after the insertion (see :func:`run_episode`);
     ``infos["inserted"]`` tells where the insertion happened. ``inserter_kwargs`` go to the
     positive demonstrator (:class:`ScriptedInserter`, e.g. ``sees_tilt=False,
-    turn_compliance=0.5``) and into the stats as ``inserter``. Raises ``RuntimeError`` when
-    too many positive attempts fail (``max_attempts`` per requested positive).
+    turn_compliance=0.5``) and into the stats as ``inserter``. Negatives take the task's
+    failure strategies in turn (``negative_strategies``: names of :data:`NEGATIVE_STRATEGIES`,
+    default all, in their order), and the stats record which. Raises ``ValueError`` for an
+    unknown strategy, before anything is written, and ``RuntimeError`` when too many positive
+    attempts fail (``max_attempts`` per requested positive).
     """
     from tqdm import tqdm
 
+    strategies = _chosen_strategies(env_id, negative_strategies)
     kwargs = {"terminate_on_success": hold_after_success == 0, **(env_kwargs or {})}
     env = gym.make(env_id, use_camera=use_camera, **kwargs)
     dataset_id = dataset_id or f"edriad/{env_id.split(':')[-1].lower()}-demos-v0"
@@ -96,7 +120,7 @@ def collect_demos(
     rng = np.random.default_rng(seed)
     unwrapped = env.unwrapped
     inserter = ScriptedInserter(unwrapped, rng, **(inserter_kwargs or {}))
-    negatives = [cls(unwrapped, rng) for cls in strategies_for(env_id).values()]
+    negatives = [cls(unwrapped, rng) for cls in strategies.values()]
     bar = tqdm(total=positive + negative, desc=f"demos {env_id}", disable=not progress)
     episode_seed = seed * 100_000
     attempts, kept_steps, dropped = 0, [], Counter()
@@ -139,6 +163,7 @@ def collect_demos(
         "positive_mean_steps": float(np.mean(kept_steps)) if kept_steps else None,
         "hold_after_success": hold_after_success,
         "inserter": dict(inserter_kwargs or {}),
+        "negative_strategies": list(strategies),
         "dropped": dict(dropped),
         "seed": seed,
     }
