@@ -296,6 +296,10 @@ EXPERIMENTS = {
                 "reward_offset_weight": 1.0,
             },
             critic_layer_norm_reward2000_hold3_offset_orientation=CLIP_HEADLINE,
+            critic_layer_norm_reward2000_hold3_offset_orientation_tilt_blind={
+                **CLIP_HEADLINE,
+                "demos_tilt_blind": True,
+            },
         ),
         "Headline: EDRIAD on the random clip housing, visual reward (paper: 77 %), with a "
         "LayerNorm critic (not in the paper; on the peg it stops the collapse), and with it on "
@@ -311,7 +315,8 @@ EXPERIMENTS = {
         "offset from the holes, and the held reward's misses on turned housings were the clip "
         "3-8 mm off them), with or without the clip's orientation against the housing in its "
         "labels too (the features told the housing's pan to 0.046 rad, about all the holes "
-        "allow).",
+        "allow); and that headline setting taught by the demonstrator that cannot see the "
+        "tilt (not in the paper; on the peg it came with the reward held 3 steps).",
     ),
     "visual_features": Experiment(
         insertion_trial,
