@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
 
+from edriad_agent import evaluate, load_policy
 from edriad_agent.cli import main
 
 
@@ -26,6 +28,13 @@ def test_train_resume_and_eval_on_pendulum(tmp_path, capsys):
     assert main(["eval", "--checkpoint", str(out), "--episodes", "2"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert len(result["returns"]) == 2
+    # seeded (default seed 12345; episode i resets with seed + i): the API's figures exactly
+    expected = evaluate(load_policy(out, "Pendulum-v1"), "Pendulum-v1", episodes=2, seed=12345)
+    assert result == dataclasses.asdict(expected)
+    assert main(["eval", "--checkpoint", str(out), "--episodes", "2", "--seed", "7"]) == 0
+    other = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    seven = evaluate(load_policy(out, "Pendulum-v1"), "Pendulum-v1", episodes=2, seed=7)
+    assert other["returns"] == seven.returns != expected.returns
 
 
 def test_help_and_bad_commands(capsys):

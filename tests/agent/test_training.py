@@ -19,6 +19,7 @@ from edriad_agent import (
     with_variant,
 )
 from edriad_agent.checkpoint import load_checkpoint
+from edriad_agent.learning import METRIC_NAMES
 from edriad_agent.metrics import EPISODE_FIELDS, read_csv
 from edriad_agent.networks import Critic
 
@@ -210,18 +211,55 @@ def test_every_variant_runs(variant):
             (a == b).all()
             for a, b in zip(critic0, trainer.learner.critic.parameters(), strict=True)
         )
-        assert row["losses/critic_td"] == 0 and row["losses/bc"] > 0
-    if variant == "baseline":
-        assert row["losses/bc"] == row["losses/classification"] == row["losses/progress"] == 0
+    # every episode's losses: a switched-off term is exactly 0, a switched-on one is not
+    off = set() if config.use_bc or config.bc_only else {"losses/bc"}
+    if config.bc_only:  # no critic: no TD, heads, L_AC, or Q
+        off |= {"losses/critic_td", "losses/classification", "losses/progress",
+                "losses/actor_critic", "losses/critic_total", "values/q_mean"}  # fmt: skip
+    off |= set() if config.use_classification else {"losses/classification"}
+    off |= set() if config.use_progress else {"losses/progress"}
+    nonnegative = {"losses/critic_td", "losses/classification", "losses/progress", "losses/bc",
+                   "losses/critic_total"}  # fmt: skip
+    for row in result.rows:
+        for name in METRIC_NAMES:
+            if name in off:
+                assert row[name] == 0, (name, row[name])
+            elif name in nonnegative:
+                assert row[name] > 0, (name, row[name])
+            elif name != "losses/actor_total":  # L_AC = -Q (Q in [0, 1] when distributional)
+                assert row[name] != 0, (name, row[name])
+        if config.bc_only:  # the actor's loss is L_BC alone, at constant weight 1
+            assert row["losses/actor_total"] == row["losses/bc"]
 
 
 def test_metrics_csv_and_tensorboard(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
     config = cfg(total_env_steps=60, pretrain_updates=5, tensorboard=True)
     Trainer(make_env(), config, scripted_demos(2, 1), tmp_path).train()
     rows = read_csv(tmp_path / "metrics.csv")
-    assert rows[-1]["env_steps"] == 60
-    assert 0 <= rows[-1]["charts/success_rate"] <= 1
-    assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+    last = rows[-1]
+    s = config.total_env_steps
+    assert last["env_steps"] == s
+    assert 0 <= last["charts/success_rate"] <= 1
+    assert sum(r["charts/episode_length"] for r in rows) == s
+    # pretraining, then updates_per_step updates per env step after each episode
+    for r in rows:
+        assert r["updates"] == config.pretrain_updates + config.updates_per_step * r["env_steps"]
+    # the loss schedule at S = env steps: exp(-S / lambda_e) and min((S / lambda_AC)^2, 1)
+    assert last["schedule/demo_weight"] == pytest.approx(np.exp(-s / config.lambda_e))
+    assert config.ac_ramp == "quadratic"
+    assert last["schedule/ac_weight"] == pytest.approx(min((s / config.lambda_ac) ** 2, 1.0))
+    events = list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+    assert len(events) == 1
+    acc = EventAccumulator(str(events[0]))
+    acc.Reload()
+    assert set(EPISODE_FIELDS[3:]) <= set(acc.Tags()["scalars"])
+    logged = acc.Scalars("charts/success_rate")
+    assert [e.step for e in logged] == [int(r["env_steps"]) for r in rows]
+    np.testing.assert_allclose(
+        [e.value for e in logged], [r["charts/success_rate"] for r in rows], rtol=1e-6
+    )
 
 
 def test_success_tracker_window():

@@ -36,8 +36,17 @@ EXPERIMENTS = {"tiny": Experiment(tiny_trial, {"default": {}}, "a test")}
 def test_range_parsing_and_errors():
     assert Range.parse("critic_lr=1e-4:1e-2") == ("critic_lr", Range(1e-4, 1e-2, "log"))
     assert Range.parse("noise_std=0:0.3:linear") == ("noise_std", Range(0.0, 0.3, "linear"))
-    for bad in ("critic_lr", "critic_lr=1:0", "critic_lr=0:1:log", "x=1:2:cubic"):
-        with pytest.raises(ValueError):
+    cases = [
+        ("critic_lr", r"expected name=low:high\[:log\|linear\], got 'critic_lr'"),  # no '='
+        ("critic_lr=1", r"expected name=low:high.*got 'critic_lr=1'"),  # no high
+        ("critic_lr=a:1", r"expected name=low:high.*got 'critic_lr=a:1'"),  # not a number
+        ("critic_lr=1:0", r"bad range 'critic_lr=1:0': need low < high"),
+        ("critic_lr=1:1:linear", r"bad range 'critic_lr=1:1:linear': need low < high"),
+        ("critic_lr=0:1:log", r"bad range 'critic_lr=0:1:log'.*low > 0 for log"),
+        ("x=1:2:cubic", r"bad range 'x=1:2:cubic': scale 'cubic' is not log or linear"),
+    ]
+    for bad, message in cases:
+        with pytest.raises(ValueError, match=message):
             Range.parse(bad)
 
 

@@ -9,8 +9,11 @@ import torch
 
 from reward_vision import RewardEnsemble, TrainConfig, evaluate, train_ensemble
 from reward_vision.cli import main
+from reward_vision.evaluation import PERTURBATIONS, perturb
 from reward_vision.model import images_to_tensor
 from reward_vision.training import train_model
+
+from .helpers import constant_ensemble
 
 
 def test_cli_train_refuses_a_folder_that_holds_models(tmp_path, capsys):
@@ -32,7 +35,7 @@ def test_train_config_refuses_settings_that_cannot_train(change, named):
         TrainConfig(**change)
 
 
-def test_cli_train_then_eval(tiny_dataset_id, tmp_path, capsys):
+def test_cli_train_then_eval(tiny_dataset_id, tiny_data, tmp_path, capsys):
     out = tmp_path / "model"
     args = ["train", "--data", tiny_dataset_id, "--out", str(out), "--steps", "6"]
     assert main([*args, "--batch-size", "8", "--no-progress", "--threads", "1"]) == 0
@@ -62,6 +65,12 @@ def test_cli_train_then_eval(tiny_dataset_id, tmp_path, capsys):
     }
     for key in ("accuracy", "false_positive_rate", "false_negative_rate"):
         assert 0.0 <= m["ensemble"][key] <= 1.0
+    # the figures are evaluate()'s on the held-out episodes the training recorded
+    val = tiny_data.select_episodes(cfg["val_episodes"])
+    expected = evaluate(RewardEnsemble.load(out), val, perturbations=False)
+    assert m["n_images"] == len(val) > 0
+    assert m["ensemble"]["n_inserted"] == int(val.inserted.sum())
+    assert m["ensemble"] == expected["ensemble"] and m["models"] == expected["models"]
 
 
 def test_cli_reports_errors(tmp_path, capsys, minari_root):
@@ -97,7 +106,55 @@ def test_evaluate_on_trained_dir(tiny_model_dir, tiny_data):
     m = evaluate(ens, tiny_data, perturbations=False)
     assert m["n_images"] == len(tiny_data)
     e = m["ensemble"]
-    assert e["n_inserted"] + e["n_not_inserted"] == len(tiny_data)
+    assert e["n_inserted"] == int(tiny_data.inserted.sum())
+    assert e["n_not_inserted"] == int((~tiny_data.inserted).sum())
+
+
+def test_evaluate_gives_exact_figures_for_constant_logits(tiny_data):
+    """Ensembles whose logits are known: above the threshold (2.0) every frame is called
+    inserted, below it none; the ensemble calls a frame inserted only if every model does."""
+    y = tiny_data.inserted
+    share = float(y.mean())
+    assert 0.0 < share < 1.0  # both classes present, so every rate below is defined
+    always = evaluate(constant_ensemble(3.0, 3.0), tiny_data)
+    assert always["ensemble"]["false_positive_rate"] == 1.0
+    assert always["ensemble"]["false_negative_rate"] == 0.0
+    assert always["ensemble"]["accuracy"] == pytest.approx(share)
+    assert always["ensemble"]["false_positives"] == int((~y).sum())
+    for model in always["models"]:
+        assert model["logit_inserted_mean"] == model["logit_not_inserted_mean"] == 3.0
+        assert model["logit_inserted_std"] == model["logit_not_inserted_std"] == 0.0
+    never = evaluate(constant_ensemble(1.0, -2.0), tiny_data, perturbations=False)
+    assert never["ensemble"]["false_positive_rate"] == 0.0
+    assert never["ensemble"]["false_negative_rate"] == 1.0
+    assert never["ensemble"]["accuracy"] == pytest.approx(1.0 - share)
+    assert never["ensemble"]["false_negatives"] == int(y.sum())
+    assert [mm["logit_inserted_mean"] for mm in never["models"]] == [1.0, -2.0]
+    assert [mm["logit_not_inserted_mean"] for mm in never["models"]] == [1.0, -2.0]
+    # one model says inserted, the other not: that model's rates are "always", the ensemble's
+    # are "never"
+    split = evaluate(constant_ensemble(3.0, 1.0), tiny_data, perturbations=False)
+    assert split["models"][0]["false_positive_rate"] == 1.0
+    assert split["models"][1]["false_positive_rate"] == 0.0
+    assert split["ensemble"] == never["ensemble"]
+    # a constant logit does not see the lighting: every perturbed rate is the unperturbed one
+    assert set(always["perturbed"]) == set(PERTURBATIONS)
+    for rates in always["perturbed"].values():
+        assert rates["ensemble"] == always["ensemble"]
+
+
+def test_perturb_identity_and_gamma_direction(images):
+    np.testing.assert_array_equal(perturb(images, 1.0, (1.0, 1.0, 1.0)), images)
+    darker = perturb(images, 1.6, (1.0, 1.0, 1.0))
+    brighter = perturb(images, 0.6, (1.0, 1.0, 1.0))
+    assert darker.dtype == np.uint8 and darker.shape == images.shape
+    assert darker.mean() < images.mean() < brighter.mean()
+    # x ** gamma on [0, 1] never raises a pixel for gamma > 1 (nor lowers it for gamma < 1)
+    assert (darker <= images).all() and (brighter >= images).all()
+    shifted = perturb(images, 1.0, (1.25, 1.0, 0.8))  # red darker, green kept, blue brighter
+    means, before = shifted.mean((0, 1, 2)), images.mean((0, 1, 2))
+    assert means[0] < before[0] and means[2] > before[2]
+    np.testing.assert_array_equal(shifted[..., 1], images[..., 1])
 
 
 def test_training_needs_both_classes(tiny_data):

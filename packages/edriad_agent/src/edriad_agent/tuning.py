@@ -37,7 +37,9 @@ class Range:
             scale = parts[2] if len(parts) > 2 else "log"
         except (ValueError, IndexError) as exc:
             raise ValueError(f"expected name=low:high[:log|linear], got {text!r}") from exc
-        if scale not in ("log", "linear") or not low < high or (scale == "log" and low <= 0):
+        if scale not in ("log", "linear"):
+            raise ValueError(f"bad range {text!r}: scale {scale!r} is not log or linear")
+        if not low < high or (scale == "log" and low <= 0):
             raise ValueError(f"bad range {text!r}: need low < high (and low > 0 for log)")
         return name, cls(low, high, scale)
 
