@@ -8,28 +8,37 @@ import numpy as np
 from insertion_envs.controllers import CartesianController
 
 
-def push_into_socket_face(
-    env_id: str, compliance: float, steps: int = 12, beside: tuple[float, float] = (0.01, 0.0)
-) -> np.ndarray:
-    """The held part at ``beside`` (m, socket frame x, y) from the opening, just above the
-    socket's face, then a push at full joint speed towards a point 3 cm below the face. Returns
-    each step's peak contact force (N)."""
-    env = gym.make(env_id, use_camera=False, compliance=compliance).unwrapped
-    env.reset(seed=0)
+def push_steps(env, steps: int = 12, beside: tuple[float, float] = (0.01, 0.0)):
+    """On a reset ``env`` (unwrapped): the held part at ``beside`` (m, socket frame x, y) from
+    the opening, just above the socket's face, then a push at full joint speed towards a point
+    3 cm below the face. Yields each push step's (obs, info)."""
     controller = CartesianController(env)
     opening, frame = env.socket_frame()
     start = opening + frame @ np.array([*beside, 0.003])
     for _ in range(15):
         env.step(controller.action(start, env.plug_tip()[1]))
     below = start - 0.03 * frame[:, 2]
-    forces = []
     for _ in range(steps):
         action = controller.action(below, env.plug_tip()[1])
         action *= 0.1 / np.abs(action).max()  # full speed
-        _, _, terminated, _, info = env.step(action)
+        obs, _, terminated, _, info = env.step(action)
         assert not terminated, info["terminated_by"]
-        forces.append(info["max_contact_force"])
-    return np.array(forces)
+        yield obs, info
+
+
+def push_peaks(
+    env_id: str, compliance: float, steps: int = 12, beside: tuple[float, float] = (0.01, 0.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`push_steps` on a fresh env (seed 0): each step's peak contact force (N) and peak
+    joint torque (N m, ``info["max_joint_torque"]``)."""
+    env = gym.make(env_id, use_camera=False, compliance=compliance).unwrapped
+    env.reset(seed=0)
+    peaks = [
+        (info["max_contact_force"], info["max_joint_torque"])
+        for _, info in push_steps(env, steps, beside)
+    ]
+    forces, torques = np.array(peaks).T
+    return forces, torques
 
 
 def move_away_at_full_speed(env_id: str) -> tuple[bool, float, dict]:

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from push_helpers import (
     move_away_at_full_speed,
-    push_into_socket_face,
+    push_peaks,
     tilt_wrist_at_full_speed,
 )
 
+from insertion_envs.base_env import MAX_JOINT_VELOCITY
 from insertion_envs.clip_env import HOUSING
 from insertion_envs.controllers import PrivilegedInserter
 
@@ -124,10 +125,14 @@ def test_admittance_bounds_contact_force_when_pushing_into_the_housing():
     # 8 mm along the prong line: the prongs land on the face beside their holes, and the clip,
     # pushed at full speed, has the housing's whole width to slide on (from 1 cm along x it
     # slid past the housing's edge: a beside_socket stop).
-    compliant = push_into_socket_face("ClipInsertFixed-v0", compliance=0.05, beside=(0.0, 0.008))
-    stiff = push_into_socket_face("ClipInsertFixed-v0", compliance=0.0, beside=(0.0, 0.008))
+    compliant, compliant_torque = push_peaks("ClipInsertFixed-v0", 0.05, beside=(0.0, 0.008))
+    stiff, stiff_torque = push_peaks("ClipInsertFixed-v0", 0.0, beside=(0.0, 0.008))
     assert compliant[0] > 1.0, "the clip never touched the housing"
     assert compliant[4:].max() < 10.0
+    # the joint torques settle under |v_a| / sigma (admittance.py), 2 N m at full speed
+    # (measured: at most 0.88 N m from step 4 on), and pass it many times over without it
+    bound = MAX_JOINT_VELOCITY / 0.05
+    assert compliant_torque[4:].max() < bound and stiff_torque[4:].min() > 10.0 * bound
     # Without the admittance layer the servo winds up: the force grows to tens of newtons and
     # stays there (the compliant push settles at a newton or two).
     assert np.all(np.diff(stiff[:4]) > 5.0)

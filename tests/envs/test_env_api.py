@@ -11,8 +11,11 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from push_helpers import push_steps
 
 import insertion_envs
+from insertion_envs.controllers import PrivilegedInserter
+from insertion_envs.scene import SOCKET_OPENING
 
 ENV_IDS = list(insertion_envs.ENV_IDS)
 #: One id per task, for the checks that the socket randomisation cannot change.
@@ -111,9 +114,57 @@ def test_observation_layout(env_id):
     np.testing.assert_allclose(obs["state"][:7], unwrapped.data.qpos[unwrapped.arm_qpos_adr])
     np.testing.assert_allclose(obs["state"][7:14], unwrapped.data.qvel[unwrapped.arm_dofs])
     np.testing.assert_allclose(obs["state"][21:], unwrapped.data.site_xpos[unwrapped._ee_site])
+    # the joint torques against contact, net of gravity: the env's own reading of them, zero at
+    # reset, where nothing touches the arm although gravity pulls its links (tens of N m)
+    torque = obs["state"][14:21]
+    np.testing.assert_array_equal(torque, unwrapped.joint_torque())
+    np.testing.assert_allclose(torque, 0.0, atol=1e-9)
+    assert np.abs(unwrapped.data.qfrc_bias[unwrapped.arm_dofs]).max() > 10.0
     assert obs["image"].std() > 5, "the wrist camera image is blank"
     assert set(info) >= {"is_success", "inserted", "terminated_by", "socket_pose"}
     assert info["terminated_by"] is None and not info["is_success"]
+
+
+def test_state_torques_are_what_the_joints_exert_against_contact():
+    """Pressed sliding onto the housing's face (quasi-static, measured), the state's torques
+    are the arm servo's effort net of gravity (actuator plus gravity compensation minus the
+    bias forces): what a joint torque sensor reads against the contact."""
+    env = gym.make("ClipInsertFixed-v0", use_camera=False).unwrapped
+    env.reset(seed=0)
+    dofs, data = env.arm_dofs, env.data
+    for step, (obs, info) in enumerate(push_steps(env, beside=(0.0, 0.008))):
+        torque = obs["state"][14:21]
+        np.testing.assert_array_equal(torque, env.joint_torque())
+        assert np.abs(torque).max() <= info["max_joint_torque"]  # the step's peak
+        if step >= 6:  # the push has settled (measured: effort within 0.5 % of the torques)
+            assert info["max_contact_force"] > 0.5 and np.abs(torque).max() > 0.3
+            effort = data.qfrc_actuator[dofs] + data.qfrc_passive[dofs] - data.qfrc_bias[dofs]
+            np.testing.assert_allclose(effort, torque, atol=0.02 * np.abs(torque).max())
+
+
+def test_with_terminate_on_success_false_every_step_held_in_is_paid():
+    """After the insertion the episode goes on; each step the plug stays in is paid 1.0."""
+    env = gym.make("PegInsertFixed-v0", use_camera=False, terminate_on_success=False)
+    env.reset(seed=0)
+    inserter = PrivilegedInserter(env.unwrapped)  # it holds the plug at its target depth
+    rewards, inserted, truncated = [], [], False
+    while not truncated:
+        _, reward, terminated, truncated, info = env.step(inserter())
+        assert not terminated and info["terminated_by"] is None, info
+        rewards.append(reward)
+        inserted.append(info["inserted"])
+    first = inserted.index(True)
+    held = len(rewards) - first
+    assert held >= 5  # measured: in at step 25 of 40
+    assert all(inserted[first:]) and rewards[first:] == [1.0] * held
+    assert rewards[:first] == [0.0] * first
+    # the default env ends the same episode at the insertion, paid once
+    env = gym.make("PegInsertFixed-v0", use_camera=False)
+    env.reset(seed=0)
+    inserter = PrivilegedInserter(env.unwrapped)
+    for _ in range(first + 1):
+        _, reward, terminated, _, info = env.step(inserter())
+    assert terminated and info["terminated_by"] == "success" and reward == 1.0
 
 
 @pytest.mark.parametrize("env_id", FIXED_IDS)
@@ -181,9 +232,30 @@ def test_a_socket_pose_option_that_is_not_pan_and_tilt_is_named(pose):
     env = gym.make("PegInsertFixed-v0", use_camera=False)
     with pytest.raises(ValueError, match=r"options\['socket_pose'\] must be"):
         env.reset(seed=0, options={"socket_pose": pose})
-    env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": -0.02}})
+    _, info = env.reset(seed=0, options={"socket_pose": {"pan": 0.1, "tilt": -0.02}})
     assert env.unwrapped.socket_pose == {"pan": 0.1, "tilt": -0.02}
+    # the socket is there: the pan-tilt unit's geometry (scene.PanTilt) turned by pan about
+    # the vertical, then tilt about the turned y axis, around the tilt axis
+    opening, frame = expected_socket_frame(env.unwrapped.pan_tilt, pan=0.1, tilt=-0.02)
+    site = env.unwrapped.data.site("socket_opening")  # the socket body's pose, by MuJoCo
+    for position in (info["socket_pose"]["position"], site.xpos):
+        np.testing.assert_allclose(position, opening, atol=1e-12)
+    np.testing.assert_allclose(site.xmat.reshape(3, 3), frame, atol=1e-12)
+    np.testing.assert_allclose(env.unwrapped.socket_frame()[1], frame, atol=1e-12)
     env.close()
+
+
+def expected_socket_frame(pan_tilt, pan: float, tilt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The socket opening and frame for ``pan`` and ``tilt``, from the unit's documented
+    geometry: the opening ``lever`` in front of the tilt axis (towards the robot, -x) and
+    ``height`` above it, turned by pan about the vertical and by tilt about y."""
+    c, s = np.cos(pan), np.sin(pan)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c, s = np.cos(tilt), np.sin(tilt)
+    tip = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    frame = turn @ tip
+    axis = SOCKET_OPENING + np.array([pan_tilt.lever, 0.0, -pan_tilt.height])
+    return axis + frame @ np.array([-pan_tilt.lever, 0.0, pan_tilt.height]), frame
 
 
 @pytest.mark.parametrize("env_id", FIXED_IDS)

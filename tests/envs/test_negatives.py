@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import insertion_envs  # noqa: F401
-from insertion_envs.base_env import START_HEIGHT
+from insertion_envs.base_env import BELOW_FACE_MARGIN, START_HEIGHT
 from insertion_envs.clip_env import CLIP, HOUSING
 from insertion_envs.demos.collect import run_episode
 from insertion_envs.demos.negatives import strategies_for
+from insertion_envs.demos.scripted import PoseNoise
 from insertion_envs.peg_env import HOLE
 from insertion_envs.registration import ENV_IDS
 
@@ -179,4 +180,72 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
         assert info[f"prong_{lower}_depth"] > info[f"prong_{higher}_depth"] + 0.002
         # the env's roll measures the drawn one (0.17-0.22 rad, the lower prong's way)
         assert env.unwrapped.roll() == pytest.approx(demo.roll, abs=0.03)
+    env.close()
+
+
+def _episode(env, demo, seed: int) -> tuple[list[dict], bool]:
+    """One episode of a negative demonstrator: every step's info, and whether it was truncated
+    (else a safety stop ended it); it never inserts."""
+    obs, _ = env.reset(seed=seed)
+    demo.reset()
+    infos, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(demo(obs))
+        assert not info["inserted"]
+        infos.append(info)
+    return infos, truncated
+
+
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertRandom-v0"])
+def test_hover_never_touches_the_socket(env_id):
+    env, demo = _strategy(env_id, "hover")
+    for i in range(3):
+        infos, truncated = _episode(env, demo, 3400 + i)
+        assert truncated and infos[-1]["terminated_by"] is None
+        # no contact force on the held part on any step, and the tip above the face throughout
+        assert max(info["max_contact_force"] for info in infos) == 0.0
+        assert max(info["insertion_depth"] for info in infos) < 0.0
+        # come down from the start (50 mm) to hover 3-15 mm above the opening it believes in
+        # (measured: the last 20 steps within 0.15 mm of that height)
+        assert 0.003 <= demo.height <= 0.015
+        opening, frame = env.unwrapped.socket_frame()
+        hover = demo.height + (demo.centre - opening) @ frame[:, 2]
+        heights = [-info["insertion_depth"] for info in infos[-20:]]
+        assert heights == pytest.approx([hover] * 20, abs=5e-4)
+    env.close()
+
+
+def test_peg_stop_short_stops_in_the_hole_at_its_drawn_depth():
+    env, demo = _strategy("PegInsertRandom-v0", "stop_short")
+    low, high = demo.depth_range
+    went_in = 0
+    for i in range(6):
+        infos, truncated = _episode(env, demo, 3400 + i)
+        assert truncated and low <= demo.stop_depth <= high
+        last = infos[-1]
+        if last["radial_offset"] < HOLE.radius and last["insertion_depth"] > 0.001:
+            went_in += 1
+            # it aims 2-8 mm below the opening it believes in: the true depth is that less
+            # how far above the true opening the belief put it (measured: within 0.01 mm)
+            opening, frame = env.unwrapped.socket_frame()
+            believed_height = (demo.centre - opening) @ frame[:, 2]
+            assert last["insertion_depth"] == pytest.approx(
+                demo.stop_depth - believed_height, abs=3e-4
+            )
+    assert went_in >= 2  # measured: 3 of these 6 (the others rest on the rim or the face)
+    env.close()
+
+
+def test_peg_past_the_edge_ends_below_the_face_beside_the_block():
+    env, demo = _strategy("PegInsertRandom-v0", "past_the_edge")
+    lateral_error = PoseNoise().position_max  # how far off the believed socket may be
+    for i in range(3):
+        infos, _ = _episode(env, demo, 3400 + i)
+        # stopped by the safety rule for a tip below the face outside the block (measured:
+        # 6 of 6 from these seeds; the README's 3 of 4 were other episodes)
+        assert infos[-1]["terminated_by"] == "beside_socket"
+        tip = env.unwrapped.tip_in_socket_frame()
+        beyond = np.abs(tip[:2]).max() - HOLE.half_width  # outside the block's square face
+        assert 0.0 < beyond < demo.beyond_range[1] + lateral_error
+        assert tip[2] < -BELOW_FACE_MARGIN
     env.close()

@@ -4,15 +4,18 @@ controller 2 mm off does not, the admittance layer bounds contact forces, safety
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from push_helpers import (
     move_away_at_full_speed,
-    push_into_socket_face,
+    push_peaks,
     tilt_wrist_at_full_speed,
 )
 
+from insertion_envs.base_env import MAX_JOINT_VELOCITY
 from insertion_envs.controllers import PrivilegedInserter
+from insertion_envs.peg_env import HOLE
 
 VARIANTS = ["PegInsertFixed-v0", "PegInsertLessRandom-v0", "PegInsertRandom-v0"]
 
@@ -46,14 +49,20 @@ def test_aimed_two_mm_off_the_axis_does_not_insert(env_id):
 
 
 def test_admittance_bounds_contact_force_when_pushing_into_the_socket():
-    compliant = push_into_socket_face("PegInsertFixed-v0", compliance=0.05)
-    stiff = push_into_socket_face("PegInsertFixed-v0", compliance=0.0)
+    compliant, compliant_torque = push_peaks("PegInsertFixed-v0", compliance=0.05)
+    stiff, stiff_torque = push_peaks("PegInsertFixed-v0", compliance=0.0)
     assert compliant[0] > 1.0, "the plug never touched the socket face"
     # With the admittance layer the push settles at a few newtons (sigma * tau = v_a) ...
     assert compliant[4:].max() < 10.0
+    # ... and its joint torques under |v_a| / sigma (admittance.py), 2 N m at full speed.
+    # Measured: at most 1.71 N m from step 8 on; at steps 4-7 the plug still bounces on the
+    # face (no contact at the steps' ends) and the step's peak reached 2.95 N m.
+    bound = MAX_JOINT_VELOCITY / 0.05
+    assert compliant_torque[8:].max() < bound
     # ... without it the servo winds up: the force grows step after step.
     assert np.all(np.diff(stiff[1:8]) > 10.0)
     assert stiff[7] > 10.0 * compliant[7]
+    assert stiff_torque[8:].min() > 10.0 * bound
 
 
 def test_full_speed_away_from_the_socket_ends_by_the_workspace_rule():
@@ -94,6 +103,34 @@ def test_socket_pose_option_and_ranges():
     pans, tilts = np.array([p["pan"] for p in poses]), np.array([p["tilt"] for p in poses])
     assert np.all(np.abs(pans) <= 0.2) and np.all(np.abs(tilts) <= 0.05)
     assert pans.std() > 0.05
+
+
+def _ray_down(env, point) -> float:
+    """How far (m) a ray straight down from ``point`` goes before it hits a fixed geom."""
+    geom = np.array([-1], dtype=np.int32)
+    return mujoco.mj_ray(env.model, env.data, point, np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+
+
+@pytest.mark.parametrize("pan", [0.2, -0.15])
+def test_panning_swings_the_socket_about_the_pan_axis(pan):
+    """The hole is where the pan-tilt geometry puts it: the pan turns the opening, ``lever``
+    in front of the vertical pan axis, by ``pan`` about it (tilt 0: the axis stays vertical)."""
+    env = gym.make("PegInsertRandom-v0", use_camera=False).unwrapped
+    lever = env.pan_tilt.lever
+    _, info = env.reset(seed=0, options={"socket_pose": {"pan": 0.0, "tilt": 0.0}})
+    level = info["socket_pose"]["position"].copy()
+    _, info = env.reset(seed=0, options={"socket_pose": {"pan": pan, "tilt": 0.0}})
+    opening, frame = info["socket_pose"]["position"], env.socket_frame()[1]
+    moved = lever * np.array([1.0 - np.cos(pan), -np.sin(pan), 0.0])
+    np.testing.assert_allclose(opening - level, moved, atol=1e-12)
+    assert np.linalg.norm(opening - level) == pytest.approx(2 * lever * np.sin(abs(pan) / 2))
+    np.testing.assert_allclose(frame[:, 0], [np.cos(pan), np.sin(pan), 0.0], atol=1e-12)
+    np.testing.assert_allclose(frame[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    # the geoms moved with it: a ray down the new axis goes to the bore's floor, one where
+    # the opening was at zero pan (16 mm away at 0.2 rad, 12 at 0.15) stops on the face
+    above = np.array([0.0, 0.0, 0.02])
+    assert _ray_down(env, opening + above) == pytest.approx(0.02 + HOLE.depth, abs=1e-9)
+    assert _ray_down(env, level + above) == pytest.approx(0.02, abs=1e-9)
 
 
 def test_plug_axis_in_the_socket_frame_leans_with_the_tilt():

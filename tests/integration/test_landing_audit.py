@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
@@ -26,11 +28,15 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     policy = edriad_agent.load_policy(paths.agent, env)
     rows = landing_audit.audit(policy, env, episodes=2, seed=5)
     assert len(rows) == 2
-    for r in rows:
-        assert 1 <= r["steps"] <= 40
-        assert r["ended_by"] in {"success", "time_limit", "workspace", "orientation",
-                                 "beside_socket", "unstable"}  # fmt: skip
-        assert 0.0 <= r["mean_action"] <= 1.0
+    for seed, r in enumerate(rows, start=5):
+        # the same greedy episode, summed up here by the policy's own call (obs -> env action)
+        episode = _greedy_episode(policy, env, seed)
+        assert r["steps"] == episode["steps"] and r["ended_by"] == episode["ended_by"]
+        assert r["mean_action"] == pytest.approx(episode["mean_action"], rel=1e-9)
+        assert r["deepest_mm"] == pytest.approx(episode["deepest_mm"], rel=1e-9)
+        assert r["inserted_at_step"] == episode["inserted_at_step"]
+        assert r["at_face_step"] == episode["at_face_step"]
+        assert r["end_mm"] == pytest.approx(episode["end_mm"], abs=0.051)  # rounded to 0.1 mm
         assert r["inserted"] == (r["ended_by"] == "success")
         assert r["inserted"] <= (r["deepest_mm"] >= 15.0)
         assert r["inserted"] == (r["inserted_at_step"] is not None)
@@ -57,14 +63,20 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     landing_audit.main([str(paths.agent), "--episodes", "1", "--noise-std", "0.1"])
     out = capsys.readouterr().out
     assert "at the face by step" in out and "noise std 0.1" in out and "inserted " in out
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as refused:
         landing_audit.main([str(paths.agent), "--noise-std", "-1"])
-    with pytest.raises(FileNotFoundError):
-        landing_audit.main([str(tmp_path / "nowhere")])
-    with pytest.raises(ValueError, match="clip"):
+    assert refused.value.code == 2
+    assert "error: --noise-std must be >= 0, got -1.0" in capsys.readouterr().err
+    nowhere = tmp_path / "nowhere"
+    with pytest.raises(FileNotFoundError, match=re.escape(f"no checkpoint at {nowhere}")):
+        landing_audit.main([str(nowhere)])
+    with pytest.raises(ValueError, match=re.escape("square_wrist needs the clip")):
         landing_audit.rollout(policy, env, 5, square_wrist=True)
-    with pytest.raises(SystemExit):  # the peg has no clip to square
+    with pytest.raises(SystemExit) as refused:  # the peg has no clip to square
         landing_audit.main([str(paths.agent), "--square-wrist"])
+    assert refused.value.code == 2
+    message = "error: --square-wrist turns the clip; PegInsertFixed-v0 has none"
+    assert message in capsys.readouterr().err
     env.close()
     # the clip has the peg's spaces: the same policy, on a turned housing, reports its yaw
     clip = make_env(dataclasses.replace(config, env_id="ClipInsertRandom-v0"))
@@ -83,6 +95,32 @@ def test_audit_of_a_state_only_run(tmp_path, capsys):
     squared = landing_audit.rollout(policy, clip, seed=3, square_wrist=True)
     assert abs(r["yaw_at_end"]) > 0.1 and abs(squared["yaw_at_end"]) < 0.01
     clip.close()
+
+
+def _greedy_episode(policy, env, seed: int) -> dict:
+    """One greedy episode from a seeded reset, summed up as the audit documents its row: the
+    mean |action| (agent units), steps, how it ended, the deepest tip depth and the end tip
+    (mm), and the first step inserted and at the face's height (``FACE_DEPTH``)."""
+    obs, _ = env.reset(seed=seed)
+    sizes, depths, inserted_at, at_face, done = [], [], None, None, False
+    while not done:
+        sizes.append(np.abs(policy.agent_action(obs)).mean())
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        done = terminated or truncated
+        depths.append(info["insertion_depth"])
+        if inserted_at is None and info["is_success"]:
+            inserted_at = len(depths)
+        if at_face is None and info["insertion_depth"] > landing_audit.FACE_DEPTH:
+            at_face = len(depths)
+    return {
+        "steps": len(depths),
+        "ended_by": info["terminated_by"] or ("time_limit" if truncated else "reward"),
+        "mean_action": float(np.mean(sizes)),
+        "deepest_mm": 1000.0 * max(depths),
+        "end_mm": list(1000.0 * env.unwrapped.tip_in_socket_frame()),
+        "inserted_at_step": inserted_at,
+        "at_face_step": at_face,
+    }
 
 
 def test_turn_per_pan_is_the_slope_of_the_clips_turn():

@@ -29,6 +29,7 @@ from training_audit import RewardAudit  # noqa: E402
 
 import edriad_agent  # noqa: E402
 from edriad_agent.runtime import native_bfloat16  # noqa: E402
+from insertion_envs.demos.scripted import tilt_blind_kwargs  # noqa: E402
 from reward_vision import held_rewards  # noqa: E402
 
 #: What ``tiny_run`` made its demos and classifiers with; the stages refuse to reuse them for
@@ -337,33 +338,44 @@ def test_main_job_takes_the_clip_headlines_reward_settings():
 
 
 @pytest.mark.parametrize(
-    "bad, named",
-    [(["--reward-offset-weight", "0", "--reward-offset-orientation"], "reward_offset_weight"),
-     (["--reward-hold-steps", "0"], "hold_steps"),
-     (["--reward-offset-weight", "-1"], "reward_offset_weight"),
-     (["--policy-average-steps", "-1"], "policy_average_env_steps"),
-     (["--env", "PegInsertNowhere-v0"], "PegInsertNowhere-v0"), (["--positive", "0"], "positive"),
-     (["--eval-episodes", "0"], "eval_episodes"), (["--reward-steps", "0"], "steps")],
+    "bad, message",
+    [(["--reward-offset-weight", "0", "--reward-offset-orientation"],
+      "reward_offset_orientation adds labels to the offset loss: set reward_offset_weight as well"),
+     (["--reward-hold-steps", "0"], "hold_steps must be a whole number of steps >= 1, got 0"),
+     (["--reward-offset-weight", "-1"], "reward_offset_weight must be >= 0, got -1.0"),
+     (["--policy-average-steps", "-1"], "policy_average_env_steps must be >= 0, got -1"),
+     (["--env", "PegInsertNowhere-v0"], "env_id 'PegInsertNowhere-v0': "),
+     (["--positive", "0"], "positive must be an integer >= 1, got 0"),
+     (["--eval-episodes", "0"], "eval_episodes must be an integer >= 1, got 0"),
+     (["--reward-steps", "0"], "steps must be a positive integer, got 0")],
 )  # fmt: skip
-def test_main_job_refuses_bad_settings_before_it_starts(bad, named, tmp_path, capsys):
-    with pytest.raises(SystemExit):
+def test_main_job_refuses_bad_settings_before_it_starts(bad, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
         peg_demo.main(["--out", str(tmp_path / "run"), *bad])
-    assert named in capsys.readouterr().err
+    assert refused.value.code == 2  # argparse's usage error
+    # the refusal's own message, not the usage line (which names every option)
+    assert f"error: {message}" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()  # nothing collected, nothing written
 
 
 @pytest.mark.parametrize(
-    "change, named",
-    [({"positive": 4}, "positive=3"), ({"seed": 1}, "seed=0"),
-     ({"reward_steps": 30}, "reward_steps=20"), ({"reward_offset_weight": 0.0}, "offset_weight=1"),
-     ({"demos_tilt_blind": True}, "inserter={}")],
+    "stage, change, said",
+    [("demos", {"positive": 4}, "positive=3 (this run: 4)"),
+     ("demos", {"seed": 1}, "seed=0 (this run: 1)"),
+     ("demos", {"demos_tilt_blind": True}, f"inserter={{}} (this run: {tilt_blind_kwargs()!r})"),
+     ("reward_models", {"reward_steps": 30}, "reward_steps=20 (this run: 30)"),
+     ("reward_models", {"reward_offset_weight": 0.0}, "reward_offset_weight=1.0 (this run: 0.0)")],
 )  # fmt: skip
-def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, change, named):
-    config = PipelineConfig(**{**TINY, **change})
+def test_stages_refuse_a_folder_made_with_other_settings(tiny_run, stage, change, said):
+    """Each stage refuses its own folder made with other settings, and only its own."""
+    config, paths = PipelineConfig(**{**TINY, **change}), RunPaths(tiny_run)
     before = sorted(p.name for p in tiny_run.rglob("*"))
-    with pytest.raises(ValueError, match=named):
-        demos_stage(RunPaths(tiny_run), config)
-        reward_stage(RunPaths(tiny_run), config)
+    refusing, accepting = {"demos": (demos_stage, reward_stage),
+                           "reward_models": (reward_stage, demos_stage)}[stage]  # fmt: skip
+    folder = getattr(paths, stage)
+    with pytest.raises(ValueError, match=re.escape(f"{folder} was made with {said}; ")):
+        refusing(paths, config)
+    assert accepting(paths, config) is not None  # the other stage's folder still fits
     assert sorted(p.name for p in tiny_run.rglob("*")) == before  # nothing lost or added
 
 

@@ -7,8 +7,11 @@ the joint torques caused by contact and yields to them,
 
 with ``v_a`` the agent's velocity (rad/s), ``tau`` the gravity-compensated joint torque (N m) and
 ``sigma`` the compliance (rad/s per N m). Pushing against an obstacle at speed ``v_a`` settles
-where ``sigma * tau = v_a``: contact torques stay below ``|v_a| / sigma`` however long the push,
-instead of growing until the servo saturates. This holds for contact anywhere on the arm.
+where ``sigma * tau = v_a``: a joint pushing steadily holds its contact torque at ``|v_a| /
+sigma``, however long the push, instead of growing until the servo saturates. This holds for
+contact anywhere on the arm. While the plug bounces on first touch the torques can overshoot
+that (measured on the peg's full-speed push into the socket face: 2.95 N m over the first steps
+against 2 N m, then at most 1.71 N m once it settled; tests/envs/test_peg_physics.py).
 """
 
 from __future__ import annotations
