@@ -215,24 +215,35 @@ def test_hover_never_touches_the_socket(env_id):
     env.close()
 
 
-def test_peg_stop_short_stops_in_the_hole_at_its_drawn_depth():
-    env, demo = _strategy("PegInsertRandom-v0", "stop_short")
+@pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "PegInsertFixed-v0"])
+def test_peg_stop_short_finds_the_hole_and_stops_at_its_drawn_depth(env_id):
+    env, demo = _strategy(env_id, "stop_short")
     low, high = demo.depth_range
-    went_in = 0
+    depths = []
     for i in range(6):
         infos, truncated = _episode(env, demo, 3400 + i)
         assert truncated and low <= demo.stop_depth <= high
         last = infos[-1]
         if last["radial_offset"] < HOLE.radius and last["insertion_depth"] > 0.001:
-            went_in += 1
-            # it aims 2-8 mm below the opening it believes in: the true depth is that less
-            # how far above the true opening the belief put it (measured: within 0.01 mm)
-            opening, frame = env.unwrapped.socket_frame()
-            believed_height = (demo.centre - opening) @ frame[:, 2]
-            assert last["insertion_depth"] == pytest.approx(
-                demo.stop_depth - believed_height, abs=3e-4
-            )
-    assert went_in >= 2  # measured: 3 of these 6 (the others rest on the rim or the face)
+            depths.append((last["insertion_depth"], demo.stop_depth))
+    # it searches as the positive demonstrator does (measured on seeds 3400-3419: held at the
+    # drawn depth in 13 of 20 on either socket, within 1.4 mm; aiming straight down it went in
+    # 10 and 6 times); these 6: all 6 on either socket, within 0.03 mm
+    assert len(depths) >= 4, depths
+    for depth, drawn in depths:
+        assert depth == pytest.approx(drawn, abs=1.5e-3)
+    env.close()
+
+
+def test_clip_stop_short_ends_with_the_prongs_in_and_none_seated():
+    env, demo = _strategy("ClipInsertRandom-v0", "stop_short")
+    went_in = 0
+    for i in range(6):
+        infos, truncated = _episode(env, demo, 3400 + i)
+        last = infos[-1]
+        assert truncated and not (last["prong_left_seated"] or last["prong_right_seated"])
+        went_in += last["insertion_depth"] > 0.0002
+    assert went_in >= 4  # measured: 5 of these 6; 17 of 20 on seeds 3400-3419 (another draw)
     env.close()
 
 

@@ -41,10 +41,12 @@ class ClipMissAndProbe(MissAndProbe):
 
 
 class ClipStopShort(StopShort):
-    """``stop_short`` for the clip: goes for the holes and stops with the prong tips 0.5-2.5 mm
-    in, the barbs on the lips or just riding them (a prong is seated with its tip ~4.7 mm in)."""
+    """``stop_short`` for the clip: searches for the holes and stops with the prong tips
+    0.5-2.5 mm in, the barbs on the lips or just riding them (a prong is seated with its tip
+    ~4.7 mm in); it takes over from the search early, before a push could snap them in."""
 
     depth_range = (0.0005, 0.0025)
+    hand_over_early = True
 
 
 class ClipTiltAndJam(TiltAndJam):

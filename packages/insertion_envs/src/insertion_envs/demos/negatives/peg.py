@@ -2,8 +2,8 @@
 
 * ``miss_probe``: believes the hole is 3.5-6 mm off, lands there and probes around the wrong
   spot with small circles, pressing on the socket face beside the hole;
-* ``stop_short``: finds the hole (as the positive demonstrator would believe it) but stops at
-  2-8 mm deep and holds there, short of the 15 mm that counts as inserted;
+* ``stop_short``: finds the hole as the positive demonstrator does, but stops 2-8 mm deep and
+  holds there, short of the 15 mm that counts as inserted;
 * ``tilt_jam``: comes in tilted 0.12-0.2 rad and pushes, so the plug wedges on the rim;
 * ``hover``: hesitates above the socket and never commits to touching it;
 * ``past_the_edge``: goes down just beside the socket block, its tip below the block's face:
@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from insertion_envs.base_env import InsertionEnv
 from insertion_envs.demos.negatives.base import NegativeDemonstrator, rotation
 from insertion_envs.demos.negatives.face import EdgeHover, SlideOnFace
+from insertion_envs.demos.scripted import ScriptedInserter
 from insertion_envs.peg_env import HOLE
 
 
@@ -73,21 +75,55 @@ class PastTheEdge(NegativeDemonstrator):
 
 
 class StopShort(NegativeDemonstrator):
-    """Goes for the hole, stops 2-8 mm in (or on the rim, if it misses) and holds."""
+    """Finds the hole as the positive demonstrator does (:class:`ScriptedInserter`: approach,
+    touch-down, spiral search), stops once the tip is 2-8 mm in and holds it there; where the
+    search does not find the hole within the episode, it ends searching on the face, as the
+    positive demonstrator's failures do.
+
+    Aiming straight down at a believed hole, as it once did, entered in 5-6 of 20 episodes: the
+    belief is off by more than the clearance, and the plug then slid across the face.
+    """
 
     name = "stop_short"
     #: How deep (m) it stops, drawn uniformly.
     depth_range = (0.002, 0.008)
+    #: Whether the inserter hands over before the drawn depth: once it has caught the hole, or
+    #: where its next step, as far as its last, would pass that depth. The clip's does (in one
+    #: step its push snaps the barbs in, measured: 1.2 -> 3.7 -> 4.7 mm, seated); the peg's goes
+    #: on to the depth, as its push centres the plug in the bore, and backs up from an overshoot.
+    hand_over_early = False
+
+    def __init__(self, env: InsertionEnv, rng: np.random.Generator | None = None, **kwargs):
+        super().__init__(env, rng, **kwargs)
+        self.inserter = ScriptedInserter(env, self.rng, noise=self.noise)
 
     def _setup(self) -> None:
         self.stop_depth = self.rng.uniform(*self.depth_range)
+        self.inserter.reset()
+        self.hold: np.ndarray | None = None
+        self._last_depth: float | None = None
+
+    def __call__(self, observation=None) -> np.ndarray:
+        depth = self.true_depth()
+        reach = depth
+        if self.hand_over_early:
+            if self.inserter.phase == "insert":
+                reach = np.inf
+            elif self._last_depth is not None and depth > 0.0:  # in the opening already
+                reach = depth + max(depth - self._last_depth, 0.0)
+        self._last_depth = depth
+        if self.hold is None and reach < self.stop_depth:
+            self.t += 1
+            return self.inserter(observation)
+        # the base's slower servo takes the tip to the drawn depth (back up, where the last
+        # push went past it) and holds it there, under the guard
+        return super().__call__(observation)
 
     def target(self, local: np.ndarray) -> np.ndarray:
-        if self.phase == "approach":
-            if not self._approach(local, np.zeros(2)):
-                return np.array([0.0, 0.0, 0.006])
-            self.phase = "in"
-        return np.array([local[0], local[1], -self.stop_depth])
+        if self.hold is None:
+            self.phase = "hold"
+            self.hold = local + np.array([0.0, 0.0, self.true_depth() - self.stop_depth])
+        return self.hold
 
 
 class TiltAndJam(NegativeDemonstrator):
