@@ -28,8 +28,10 @@ from insertion_envs.registration import ENV_IDS
 #: of the scripted positive demonstrator: ~65-70 % on every peg variant, ~90 % on every clip
 #: variant. Per task: (fast episodes, fast minimum successes, slow minimum rate over
 #: ``SLOW_EPISODES``); the tests allow for sampling noise. The episodes are seeded, so a run is
-#: deterministic; the margins are for changes of the physics or the demonstrator.
-DOCUMENTED_RATES = {"PegInsert": (6, 2, 0.55), "ClipInsert": (6, 3, 0.75)}
+#: deterministic; the margins are for changes of the physics or the demonstrator (measured
+#: 2026-12-21: 3, 4 and 4 of the 6 fast episodes on the fixed, less random and random peg; 6, 5
+#: and 5 on the clip's).
+DOCUMENTED_RATES = {"PegInsert": (6, 3, 0.55), "ClipInsert": (6, 4, 0.75)}
 SLOW_EPISODES = 40
 
 
