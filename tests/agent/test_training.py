@@ -13,9 +13,11 @@ from edriad_agent import (
     VARIANTS,
     DemoEpisode,
     Trainer,
+    TrainResult,
     evaluate,
     fast,
     load_policy,
+    train,
     with_variant,
 )
 from edriad_agent.checkpoint import load_checkpoint
@@ -23,7 +25,7 @@ from edriad_agent.learning import METRIC_NAMES
 from edriad_agent.metrics import EPISODE_FIELDS, read_csv
 from edriad_agent.networks import Critic
 
-from .point_env import make_env, scripted_demos
+from .point_env import ENV_ID, make_env, register, scripted_demos
 
 
 def cfg(**changes):
@@ -466,3 +468,28 @@ def test_perturbed_policy_adds_the_noise_in_agent_units_and_stays_in_the_box():
     np.testing.assert_allclose(policy.perturbed(obs, zero + 10.0), high)
     np.testing.assert_allclose(policy.perturbed(obs, zero - 10.0), low)
     assert policy.perturbed(obs, zero).dtype == env.action_space.dtype
+
+
+def test_module_level_train_is_a_trainer_run(tmp_path):
+    """``train(env, config, demos, out_dir, resume)`` takes a registered id, runs what
+    ``Trainer(...).train()`` runs and returns its ``TrainResult``; ``resume`` continues it."""
+    register()
+    config = cfg(total_env_steps=40, pretrain_updates=3, updates_per_step=1, batch_size=16)
+    demos = scripted_demos(2, 1)
+    out = tmp_path / "run"
+    result = train(ENV_ID, config, demos, out)
+    assert isinstance(result, TrainResult)
+    assert result.env_steps == 40 and result.updates == 3 + 40  # pretraining, then 1 per step
+    assert result.episodes == len(result.rows) == len(read_csv(out / "metrics.csv"))
+    assert sum(row["charts/episode_length"] for row in result.rows) == 40
+    assert result.success_rate == result.rows[-1]["charts/success_rate"]
+    assert result.checkpoint == out / "checkpoint.pt" and result.checkpoint.exists()
+    assert load_checkpoint(out)["env_id"] == ENV_ID
+    # the same run as the class's, seed for seed; without out_dir no checkpoint
+    same = Trainer(make_env(), config, demos).train()
+    assert same.rows == result.rows and same.checkpoint is None
+    assert train(ENV_ID, config, demos).checkpoint is None
+    with pytest.raises(FileExistsError, match="resume"):
+        train(ENV_ID, config, demos, out)
+    more = train(ENV_ID, config.replace(total_env_steps=70), None, out, resume=True)
+    assert more.env_steps == 70 and more.updates == 3 + 70 and more.episodes > result.episodes

@@ -259,6 +259,37 @@ def expected_socket_frame(pan_tilt, pan: float, tilt: float) -> tuple[np.ndarray
 
 
 @pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_set_socket_pose_mid_episode_moves_the_socket(env_id):
+    """README: ``env.unwrapped.set_socket_pose(pan, tilt)`` moves the socket mid-episode:
+    ``socket_frame()`` follows at once, the next step's ``info["socket_pose"]`` reports it, the
+    arm is not moved by it, and the socket stays there on the steps after."""
+    env = gym.make(env_id, use_camera=False)
+    base = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(2):
+        _, _, terminated, truncated, info = env.step(np.zeros(7))
+    assert not (terminated or truncated)
+    assert (info["socket_pose"]["pan"], info["socket_pose"]["tilt"]) == (0.0, 0.0)  # Fixed
+    before = info["socket_pose"]["position"].copy()
+    tip_before = base.plug_tip()[0]
+    base.set_socket_pose(0.15, -0.04)
+    opening, frame = expected_socket_frame(base.pan_tilt, pan=0.15, tilt=-0.04)
+    np.testing.assert_allclose(base.socket_frame()[0], opening, atol=1e-12)
+    np.testing.assert_allclose(base.socket_frame()[1], frame, atol=1e-12)
+    np.testing.assert_allclose(base.data.site("socket_opening").xpos, opening, atol=1e-12)
+    np.testing.assert_array_equal(base.plug_tip()[0], tip_before)
+    assert base.socket_pose == {"pan": 0.15, "tilt": -0.04}
+    assert np.linalg.norm(opening - before) > 1e-3  # the move is one a test can see
+    for _ in range(2):
+        _, _, terminated, truncated, info = env.step(np.zeros(7))
+        assert not (terminated or truncated)
+        assert (info["socket_pose"]["pan"], info["socket_pose"]["tilt"]) == (0.15, -0.04)
+        np.testing.assert_allclose(info["socket_pose"]["position"], opening, atol=1e-12)
+        np.testing.assert_allclose(base.socket_frame()[1], frame, atol=1e-12)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", FIXED_IDS)
 def test_rgb_array_render(env_id):
     env = gym.make(env_id, render_mode="rgb_array", use_camera=False)
     env.reset(seed=0)

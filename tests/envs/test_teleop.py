@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import insertion_envs  # noqa: F401
 from insertion_envs.base_env import MAX_JOINT_VELOCITY
+from insertion_envs.demos.cli import main as cli_main
 from insertion_envs.demos.keyboard import GLFW_CODES, KeyboardDevice, key_name, key_twist
 from insertion_envs.demos.spacemouse import ButtonEdges, axes_to_twist
 from insertion_envs.demos.teleop import (
@@ -172,3 +178,64 @@ def test_spacemouse_without_the_extra_names_it():
             SpaceMouseDevice()
     else:
         pytest.skip("pyspacemouse is installed here")
+
+
+# ``insertion-envs teleop`` without a display: the viewer cannot open, so the tests below check
+# the wiring up to it (argument errors, the device, the output folder) and how it fails there.
+# MuJoCo ends the process when GLFW cannot start, so whatever may reach the viewer runs in a
+# subprocess.
+CLI = Path(sys.executable).parent / "insertion-envs"
+
+
+def _headless_teleop(*args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    return subprocess.run(
+        [str(CLI), "teleop", "--env", "PegInsertFixed-v0", *args],
+        env={**env, "MUJOCO_GL": "egl"}, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+
+
+def test_teleop_cli_refuses_an_unknown_device(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli_main(["teleop", "--device", "joystick"])
+    assert exit_info.value.code == 2
+    assert "invalid choice: 'joystick'" in capsys.readouterr().err
+
+
+def test_teleop_cli_with_spacemouse_without_the_extra_names_it_and_writes_nothing(tmp_path):
+    try:
+        import pyspacemouse  # noqa: F401
+    except ImportError:
+        from insertion_envs.demos.spacemouse import SpaceMouseUnavailable
+
+        out = tmp_path / "mine"
+        with pytest.raises(SpaceMouseUnavailable, match=r"insertion_envs\[spacemouse\]"):
+            cli_main(["teleop", "--device", "spacemouse", "--out", str(out)])
+        assert not out.exists()  # the device is opened before any dataset is started
+    else:
+        pytest.skip("pyspacemouse is installed here")
+
+
+def test_teleop_cli_refuses_an_output_folder_that_holds_anything(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "keep.txt").write_text("a real dataset, perhaps")
+    done = _headless_teleop("--out", str(out))
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert f"error: dataset folder {out} exists and is not empty" in done.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_teleop_cli_without_a_display_fails_and_says_so():
+    done = _headless_teleop("--max-episode-steps", "5")
+    # measured here: MuJoCo's viewer prints this and the process exits with status 1
+    assert done.returncode != 0
+    assert "could not initialize GLFW" in done.stdout + done.stderr
+
+
+def test_teleop_cli_without_a_display_leaves_the_output_folder_usable(tmp_path):
+    out = tmp_path / "mine"
+    assert _headless_teleop("--out", str(out)).returncode != 0
+    assert not out.exists()  # nothing is begun before the viewer opens
+    again = _headless_teleop("--out", str(out))  # e.g. once a display is there
+    assert "exists and is not empty" not in again.stderr, sorted(map(str, out.rglob("*")))

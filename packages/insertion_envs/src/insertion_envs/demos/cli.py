@@ -65,7 +65,7 @@ def _teleop(args: argparse.Namespace) -> int:
 
     import insertion_envs  # noqa: F401
     from insertion_envs.demos.human import RecordingSession, run_viewer_session
-    from insertion_envs.demos.recording import DemoRecorder
+    from insertion_envs.demos.recording import DemoRecorder, new_dataset_folder
 
     if args.device == "spacemouse":
         from insertion_envs.demos.spacemouse import SpaceMouseDevice
@@ -75,12 +75,20 @@ def _teleop(args: argparse.Namespace) -> int:
         from insertion_envs.demos.keyboard import KeyboardDevice
 
         device = KeyboardDevice()
+    if args.out:
+        new_dataset_folder(args.out)  # refused now, not after the session
     env = gym.make(args.env, max_episode_steps=args.max_episode_steps)
-    recorder = DemoRecorder(env, args.out) if args.out else None
-    session = run_viewer_session(RecordingSession(env, recorder, seed=args.seed), device)
+    session = RecordingSession(env, seed=args.seed)
+
+    def start_recording() -> None:
+        # only once the viewer is open: where none can open MuJoCo ends the process, and a
+        # dataset begun before would be left unreadable, its folder refused from then on
+        session.recorder = DemoRecorder(env, args.out)
+
+    run_viewer_session(session, device, on_open=start_recording if args.out else None)
     print(f"\n{session.feedback()}")
-    if recorder is not None:
-        recorder.close()
+    if session.recorder is not None:
+        session.recorder.close()
     env.close()
     return 0
 

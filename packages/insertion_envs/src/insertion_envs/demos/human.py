@@ -12,6 +12,7 @@ labelled by the ground truth: inserted -> positive), ``discard`` (drop it), ``qu
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -109,11 +110,17 @@ class RecordingSession:
         {"start": self.start, "stop": self.stop, "discard": self.discard}[name]()
 
 
-def run_viewer_session(session: RecordingSession, device, max_episodes: int | None = None):
+def run_viewer_session(
+    session: RecordingSession,
+    device,
+    max_episodes: int | None = None,
+    on_open: Callable[[], None] | None = None,
+):
     """Drive ``session`` from ``device`` in the MuJoCo passive viewer until it is closed.
 
     ``device`` provides ``key_callback(keycode)`` (or None), ``poll() -> (twist, commands)``,
     ``help()``, and optionally ``status()`` (shown after the session's feedback line).
+    ``on_open()`` runs once the viewer is open, before the first step.
     """
     import time
 
@@ -122,6 +129,8 @@ def run_viewer_session(session: RecordingSession, device, max_episodes: int | No
     env = session.env.unwrapped
     key_callback = getattr(device, "key_callback", None)
     with mujoco.viewer.launch_passive(env.model, env.data, key_callback=key_callback) as viewer:
+        if on_open is not None:
+            on_open()
         print(device.help())
         while viewer.is_running():
             tick = time.monotonic()

@@ -68,6 +68,16 @@ def dataset_size_bytes(location: str | os.PathLike) -> int:
     return sum(p.stat().st_size for p in Path(location).rglob("*") if p.is_file())
 
 
+def new_dataset_folder(out: str | os.PathLike | None, dataset_id: str = "edriad/demos-v0") -> Path:
+    """Where a new dataset goes (``out``, else Minari's folder for ``dataset_id``); raises
+    ``FileExistsError`` where that folder holds anything, which is never written over."""
+    # Minari resolves relative paths against its own folder: resolved here, against ours
+    root = Path(minari.storage.get_dataset_path(dataset_id) if out is None else out).resolve()
+    if root.exists() and any(root.iterdir()):
+        raise FileExistsError(f"dataset folder {root} exists and is not empty")
+    return root
+
+
 class DemoRecorder:
     """Writes episodes one at a time into a new Minari dataset (so an interrupted collection
     keeps what it has). ``begin`` after ``env.reset``, ``step`` after each ``env.step``, then
@@ -92,12 +102,7 @@ class DemoRecorder:
     ):
         if image_compression not in ("gzip", "jpeg", "none"):
             raise ValueError(f"image_compression must be gzip, jpeg or none: {image_compression}")
-        if out is None:
-            root = Path(minari.storage.get_dataset_path(dataset_id))
-        else:
-            root = Path(out).resolve()  # Minari resolves relative paths against its own folder
-        if root.exists() and any(root.iterdir()):
-            raise FileExistsError(f"dataset folder {root} exists and is not empty")
+        root = new_dataset_folder(out, dataset_id)
         root.mkdir(parents=True, exist_ok=True)
         self.root, self.dataset_id = root, dataset_id
         self.compression = image_compression
