@@ -202,15 +202,13 @@ def test_teleop_cli_refuses_an_unknown_device(capsys):
     assert "invalid choice: 'joystick'" in capsys.readouterr().err
 
 
-def test_teleop_cli_with_spacemouse_without_the_extra_names_it_and_writes_nothing(tmp_path):
+def test_teleop_cli_with_spacemouse_without_the_extra_names_it_and_writes_nothing(tmp_path, capsys):
     try:
         import pyspacemouse  # noqa: F401
     except ImportError:
-        from insertion_envs.demos.spacemouse import SpaceMouseUnavailable
-
         out = tmp_path / "mine"
-        with pytest.raises(SpaceMouseUnavailable, match=r"insertion_envs\[spacemouse\]"):
-            cli_main(["teleop", "--device", "spacemouse", "--out", str(out)])
+        assert cli_main(["teleop", "--device", "spacemouse", "--out", str(out)]) == 1
+        assert "insertion_envs[spacemouse]" in capsys.readouterr().err
         assert not out.exists()  # the device is opened before any dataset is started
     else:
         pytest.skip("pyspacemouse is installed here")

@@ -159,10 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from insertion_envs.demos.recording import DemoDatasetError
+    from insertion_envs.demos.spacemouse import SpaceMouseUnavailable
 
     try:
         return int(args.func(args))
-    except (DemoDatasetError, FileExistsError, ValueError) as err:
+    except (DemoDatasetError, FileExistsError, ValueError, SpaceMouseUnavailable) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
 
