@@ -75,19 +75,26 @@ def test_clip_strategies():
     env.close()
 
 
-def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
-    """One episode of a negative demonstrator: the tip (socket frame) on the steps of
-    ``phase``; it never inserts and no safety stop ends it."""
-    obs, info = env.reset(seed=seed)
+def _episode(env, demo, seed: int) -> tuple[list[dict], bool]:
+    """One episode of a negative demonstrator: every step's info, with the demonstrator's
+    ``phase`` and the ``tip`` (socket frame) after it, and whether it was truncated (else a
+    safety stop ended it); it never inserts."""
+    obs, _ = env.reset(seed=seed)
     demo.reset()
-    path, terminated, truncated = [], False, False
+    infos, terminated, truncated = [], False, False
     while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(demo(obs))
         assert not info["inserted"]
-        if demo.phase == phase:
-            path.append(env.unwrapped.tip_in_socket_frame())
-    assert info["terminated_by"] is None
-    return np.array(path)
+        infos.append({**info, "phase": demo.phase, "tip": env.unwrapped.tip_in_socket_frame()})
+    return infos, truncated
+
+
+def _tip_path(env, demo, seed: int, phase: str) -> np.ndarray:
+    """One episode of a negative demonstrator: the tip (socket frame) on the steps of
+    ``phase``; it never inserts and no safety stop ends it."""
+    infos, _ = _episode(env, demo, seed)
+    assert infos[-1]["terminated_by"] is None
+    return np.array([info["tip"] for info in infos if info["phase"] == phase])
 
 
 def _strategy(env_id: str, name: str):
@@ -181,19 +188,6 @@ def test_rolled_jab_goes_to_the_floor_without_seating_both_prongs(name, lower):
         # the env's roll measures the drawn one (0.17-0.22 rad, the lower prong's way)
         assert env.unwrapped.roll() == pytest.approx(demo.roll, abs=0.03)
     env.close()
-
-
-def _episode(env, demo, seed: int) -> tuple[list[dict], bool]:
-    """One episode of a negative demonstrator: every step's info, and whether it was truncated
-    (else a safety stop ended it); it never inserts."""
-    obs, _ = env.reset(seed=seed)
-    demo.reset()
-    infos, terminated, truncated = [], False, False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(demo(obs))
-        assert not info["inserted"]
-        infos.append(info)
-    return infos, truncated
 
 
 @pytest.mark.parametrize("env_id", ["PegInsertRandom-v0", "ClipInsertRandom-v0"])
