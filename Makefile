@@ -1,5 +1,5 @@
 # One virtualenv under the repo holds every package (editable) and the dev tools.
-# Every target depends on `install`, so a fresh clone needs nothing but `make <target>`.
+# Every target but `clean` depends on `install`, so a fresh clone needs nothing but `make <target>`.
 
 PYTHON ?= python3
 VENV := .venv

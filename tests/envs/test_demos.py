@@ -25,7 +25,7 @@ from insertion_envs.demos.scripted import TILT_BLIND_TURN_COMPLIANCE, ScriptedIn
 from insertion_envs.registration import ENV_IDS
 
 #: Documented (README, ``benchmarks/demo_collection.py``, 60 episodes per variant) success rate
-#: of the scripted positive demonstrator: ~65-70 % on every peg variant, ~90 % on every clip
+#: of the scripted positive demonstrator: 60-67 % on the peg variants, ~90 % on every clip
 #: variant. Per task: (fast episodes, fast minimum successes, slow minimum rate over
 #: ``SLOW_EPISODES``); the tests allow for sampling noise. The episodes are seeded, so a run is
 #: deterministic; the margins are for changes of the physics or the demonstrator (measured
