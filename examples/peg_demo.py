@@ -10,18 +10,22 @@ classifiers that also learn the plug's offset from the hole (``--reward-offset-w
 both headline runs; without it the visual reward paid for the plug on the socket's face in a
 run on an AVX512-BF16 CPU), and it deploys a moving average of the actor's weights over the last
 ~250 env steps rather than the final actor (``--policy-average-steps``; the final actors of its
-runs on that CPU swung between 0.40 and 0.98 greedy): docs/RESULTS.md, "The main job". Its
+runs on that CPU swung between 0.40 and 0.98 greedy), and it pays the visual reward once it has
+held 3 steps (``--reward-hold-steps``; the paper pays the first: on the demos of 715af49's
+``stop_short`` its classifiers fired 0.1-0.8 mm short of the 15 mm insertion and ended those
+episodes unpaid by the ground truth): docs/RESULTS.md, "The main job". Its
 updates run in bfloat16 where the CPU multiplies bfloat16 in hardware (``--precision auto``),
 else in float32.
 
     .venv/bin/python examples/peg_demo.py [--out runs/<timestamp>] [--env-steps N]
         [--updates-per-step N] [--no-critic-layer-norm] [--precision auto|float32|bfloat16]
-        [--reward-offset-weight W] [--policy-average-steps N] [--explore-with-average]
+        [--reward-offset-weight W] [--reward-hold-steps N] [--policy-average-steps N]
+        [--explore-with-average]
     .venv/bin/python examples/peg_demo.py --env ClipInsertRandom-v0 --reward-steps 2000 \
-        --reward-hold-steps 3 --reward-offset-orientation
+        --reward-offset-orientation
 
-(the second: the clip with its headline run's reward settings, none of them in the paper;
-docs/RESULTS.md, "The eighth clip run").
+(the second: the clip with its headline run's reward settings, none of them in the paper, the
+held reward included; docs/RESULTS.md, "The eighth clip run").
 
 An interrupted run continues when given the same --out (and settings: demos or classifiers
 there made with others are refused, not reused).
@@ -63,6 +67,13 @@ REDUCED_UPDATES_PER_STEP = 20
 #: 0.92, 0.96, 1.00 (docs/RESULTS.md, "The main job").
 POLICY_AVERAGE_ENV_STEPS = 250
 
+#: Steps the visual reward must hold before it is paid and ends the episode (the paper: 1). On
+#: 715af49's demos, seed 0, paid on the first it ended 8 training and 7 of the 50 greedy episodes
+#: with the plug 14.2-14.9 mm in, short of the ground truth's 15 mm (greedy 0.40 -> 0.64); held 3
+#: steps, the same demos and classifiers went 0.38 -> 0.98, and seeds 1 and 2 0.38 -> 0.96 and
+#: 0.34 -> 0.98 (docs/RESULTS.md, "The main job"). Both headlines hold it 3 steps too.
+REWARD_HOLD_STEPS = 3
+
 
 def default_updates_per_step(preset_name: str, precision: str, on_amx: bool) -> int:
     """The main job's updates per env step: the preset's, halved to fit the half hour where the
@@ -97,8 +108,9 @@ def argument_parser() -> argparse.ArgumentParser:
         "against the socket (needs --reward-offset-weight)",
     )  # fmt: skip
     parser.add_argument(
-        "--reward-hold-steps", type=int, default=1,
-        help="not in the paper: the visual reward is paid once it has held this many steps",
+        "--reward-hold-steps", type=int, default=REWARD_HOLD_STEPS,
+        help="not in the paper, which pays the first (1): the visual reward is paid once it has "
+        "held this many steps",
     )  # fmt: skip
     parser.add_argument("--eval-episodes", type=int, default=50, help="greedy, per policy")
     parser.add_argument("--seed", type=int, default=0)

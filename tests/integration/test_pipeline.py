@@ -334,7 +334,10 @@ def test_main_job_takes_the_clip_headlines_reward_settings():
         "ClipInsertRandom-v0", 2000, 3)  # fmt: skip
     assert config.reward_offset_weight == 1.0 and config.reward_offset_orientation
     default = peg_demo.pipeline_config(peg_demo.argument_parser().parse_args([]))
-    assert (default.reward_offset_weight, default.reward_hold_steps) == (1.0, 1)
+    assert (default.reward_offset_weight, default.reward_hold_steps) == (1.0, 3)
+    assert default.reward_hold_steps == peg_demo.REWARD_HOLD_STEPS
+    paper = peg_demo.argument_parser().parse_args(["--reward-hold-steps", "1"])
+    assert peg_demo.pipeline_config(paper).reward_hold_steps == 1
 
 
 @pytest.mark.parametrize(
