@@ -71,9 +71,9 @@ POLICY_AVERAGE_ENV_STEPS = 250
 #: 715af49's demos, seed 0, paid on the first it ended 8 training and 7 of the 50 greedy episodes
 #: with the plug 14.2-14.9 mm in, short of the ground truth's 15 mm (greedy 0.40 -> 0.64); held 3
 #: steps, the same demos and classifiers went 0.38 -> 0.98, and seeds 1 and 2 0.38 -> 0.96 and
-#: 0.34 -> 0.98. Seed 1's classifiers paid none short: unheld it went 0.36 -> 0.94; the hold
-#: costs little where they are right (docs/RESULTS.md, "The main job"). Both headlines hold it
-#: 3 steps too.
+#: 0.34 -> 0.98. Seeds 1 and 2's classifiers paid almost none short: unheld they went 0.36 ->
+#: 0.94 and 0.36 -> 1.00; the hold costs little where they are right (docs/RESULTS.md, "The main
+#: job"). Both headlines hold it 3 steps too.
 REWARD_HOLD_STEPS = 3
 
 
