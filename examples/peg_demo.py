@@ -12,7 +12,7 @@ run on an AVX512-BF16 CPU), and it deploys a moving average of the actor's weigh
 ~250 env steps rather than the final actor (``--policy-average-steps``; the final actors of its
 runs on that CPU swung between 0.40 and 0.98 greedy), and it pays the visual reward once it has
 held 3 steps (``--reward-hold-steps``; the paper pays the first: on the demos of 715af49's
-``stop_short`` its classifiers fired 0.1-0.8 mm short of the 15 mm insertion and ended those
+``stop_short`` seed 0's classifiers fired 0.1-0.8 mm short of the 15 mm insertion and ended those
 episodes unpaid by the ground truth): docs/RESULTS.md, "The main job". Its
 updates run in bfloat16 where the CPU multiplies bfloat16 in hardware (``--precision auto``),
 else in float32.
