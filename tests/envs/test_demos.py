@@ -25,8 +25,8 @@ from insertion_envs.demos.scripted import TILT_BLIND_TURN_COMPLIANCE, ScriptedIn
 from insertion_envs.registration import ENV_IDS
 
 #: Documented (README, ``benchmarks/demo_collection.py``, 60 episodes per variant) success rate
-#: of the scripted positive demonstrator: 60-67 % on the peg variants, ~90 % on every clip
-#: variant. Per task: (fast episodes, fast minimum successes, slow minimum rate over
+#: of the scripted positive demonstrator: 62-63 % on the peg variants, 92-93 % on the clip's
+#: (2026-12-21). Per task: (fast episodes, fast minimum successes, slow minimum rate over
 #: ``SLOW_EPISODES``); the tests allow for sampling noise. The episodes are seeded, so a run is
 #: deterministic; the margins are for changes of the physics or the demonstrator (measured
 #: 2026-12-21: 3, 4 and 4 of the 6 fast episodes on the fixed, less random and random peg; 6, 5
