@@ -38,7 +38,10 @@ def test_episodes_grouped_by_the_size_of_the_pan(tmp_path):
     assert (large["episodes"], large["inserted"], large["failed_off_axis_mm"]) == (3, 1, 7.0)
     assert (large["yaw_inserted"], large["yaw_failed"]) == pytest.approx((0.03, 0.11))
     assert (small["failed_part_in"], large["failed_part_in"]) == (0, 0)  # all on the face
-    assert "| 2 to 12 | 3 | 1 | 0 | 7.0 | 0.030 / 0.110 |" in pose_audit.markdown([large])
+    assert large["failed_by"] == {"time_limit": 2, "safety": 0, "reward": 0}
+    assert "| 2 to 12 | 3 | 1 | 2 / 0 / 0 | 0 | 7.0 | 0.030 / 0.110 |" in pose_audit.markdown(
+        [large]
+    )
     # from a step on: the first two episodes (60 steps) left out
     (later,) = pose_audit.pose_bins(read_ends(csv), [0, 12], first_step=60)
     assert later["episodes"] == 3
@@ -64,6 +67,25 @@ def test_episodes_grouped_by_the_signed_tilt(tmp_path):
     assert tilted["episodes"] == 3
     with pytest.raises(ValueError, match="'pan' or 'tilt'"):
         pose_audit.pose_bins(read_ends(csv), [0, 3], by="roll")
+
+
+def test_failures_by_what_ended_them_and_seeds_pooled(tmp_path, capsys):
+    rows = [
+        "0,40,time_limit,0,0.0,3.0,4.0,00,0.0,0.020,0.0100,0.0",  # timed out
+        "1,20,beside_socket,0,5.0,30.0,4.0,00,0.0,0.020,0.0100,0.0",  # a safety stop
+        "2,15,visual_reward,0,9.8,0.2,0.5,10,0.0,0.020,0.0100,0.0",  # paid, one prong in
+        "3,15,visual_reward,1,10.0,0.1,0.1,11,0.0,0.010,0.0100,0.0",  # in
+    ]
+    (a := tmp_path / "seed0").mkdir()
+    (b := tmp_path / "seed1").mkdir()
+    _write(a / "episode_ends.csv", rows)
+    _write(b / "episode_ends.csv", rows[2:])  # its episodes end at steps 15 and 30
+    (one,) = pose_audit.pose_bins(read_ends(a / "episode_ends.csv"), [0, 12])
+    assert one["failed_by"] == {"time_limit": 1, "safety": 1, "reward": 1}
+    assert one["failed_part_in"] == 2
+    # pooled, --first-step applies to each run's own steps: all of seed 0, seed 1's last
+    pose_audit.main([str(a), str(b), "--pool", "--first-step", "20", "--bins", "0", "12"])
+    assert "| 0 to 12 | 5 | 2 | 1 / 1 / 1 | 2 | 5.0 | 0.010 / 0.020 |" in capsys.readouterr().out
 
 
 def test_a_file_without_the_pan_is_named(tmp_path):
