@@ -25,6 +25,8 @@ from edriad_agent.experiments import Experiment
 def tiny_trial(params, trial_dir, report):
     starts = trial_dir / "starts.txt"
     starts.write_text(str(int(starts.read_text()) + 1 if starts.exists() else 1))
+    if params.get("fail_first") and starts.read_text() == "1":
+        raise OSError("the disk went away on the first start")
     config = dataclasses.replace(
         edriad_agent.fast(), total_env_steps=60, pretrain_updates=0, updates_per_step=1,
         progress_bar=False, seed=params["seed"], noise_std=params["noise"],
@@ -37,7 +39,10 @@ def tiny_trial(params, trial_dir, report):
     return {"env_steps": result.env_steps, "success_rate": result.success_rate}
 
 
-EXPERIMENTS = {"tiny": Experiment(tiny_trial, {"noisy": {"noise": 0.3}}, "a test")}
+EXPERIMENTS = {
+    "tiny": Experiment(tiny_trial, {"noisy": {"noise": 0.3}}, "a test"),
+    "flaky": Experiment(tiny_trial, {"once": {"noise": 0.3, "fail_first": True}}, "fails once"),
+}
 """
 
 
@@ -83,6 +88,28 @@ def test_experiment_resumes_after_a_kill_without_redoing_finished_trials(tmp_pat
     assert (tmp_path / "plots" / "success_rate.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "reward_per_step.png").exists()
     assert (tmp_path / "plots" / "training_diagnostics.png").stat().st_size > 1000
+
+
+def test_a_failed_trial_is_named_and_the_same_command_resumes_it(tmp_path):
+    experiments = tmp_path / "experiments.py"
+    experiments.write_text(EXPERIMENTS_FILE)
+    storage = tmp_path / "store"
+    args = ("experiment", "flaky", "--file", str(experiments), "--seeds", "1",
+            "--storage", str(storage), "--cpus-per-trial", "1")  # fmt: skip
+    failed = edriad(*args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, errors = failed.communicate(timeout=300)
+    assert failed.returncode == 1, errors[-3000:]
+    assert "1 trial(s) of flaky failed:\n  once-seed0: " in errors
+    assert "OSError: the disk went away on the first start" in errors
+    assert "the same command resumes them" in errors
+    assert "Traceback" not in errors.split("edriad experiment: ")[-1]
+
+    resumed = edriad(*args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    output, _ = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, output[-3000:]
+    trial = storage / "flaky" / "trials" / "once-seed0"
+    assert (trial / "starts.txt").read_text() == "2"
+    assert json.loads((trial / "result.json").read_text())["env_steps"] == 60
 
 
 def test_other_seeds_in_the_same_storage_are_refused(tmp_path):

@@ -215,13 +215,17 @@ def _tune(argv: Sequence[str]) -> int:
 
 def _experiment(argv: Sequence[str]) -> int:
     args = tyro.cli(ExperimentArgs, args=list(argv), prog="edriad experiment")
-    from edriad_agent.experiments import run_experiment
+    from edriad_agent.experiments import TrialsFailed, run_experiment
 
-    root = run_experiment(
-        args.file, args.name, seeds=args.seeds, storage=args.storage, address=args.address,
-        cpus_per_trial=args.cpus_per_trial, variants=list(args.variants) or None,
-        first_seed=args.first_seed,
-    )  # fmt: skip
+    try:
+        root = run_experiment(
+            args.file, args.name, seeds=args.seeds, storage=args.storage, address=args.address,
+            cpus_per_trial=args.cpus_per_trial, variants=list(args.variants) or None,
+            first_seed=args.first_seed,
+        )  # fmt: skip
+    except TrialsFailed as exc:
+        print(f"edriad experiment: {exc}", file=sys.stderr)
+        return 1
     print(f"experiment {args.name}: results in {root}")
     return 0
 

@@ -14,7 +14,9 @@ paper's experiments on the insertion tasks.
 Ray is an optional extra: ``pip install 'edriad_agent[sweep]'``. By default an embedded local
 Ray runs the trials, ``cpus_per_trial`` CPUs each; with ``address`` they go to an existing
 cluster (``ray://host:10001`` or ``auto``). A re-run of the same experiment and storage path
-restores it: finished trials are kept, unfinished ones continue. Tune restores the trial set it
+restores it: finished trials are kept, unfinished and failed ones continue (a trial that
+raised, or whose Ray worker died, fails the run with :class:`TrialsFailed`, which names them).
+Tune restores the trial set it
 started with, so a re-run that asks for other seeds or variants in the same storage is refused
 (``trial_set.json`` records the set); more seeds of a finished experiment go to a new storage
 path with ``first_seed`` past the old ones.
@@ -44,6 +46,27 @@ class Experiment:
     variants: dict[str, dict[str, Any]] = field(default_factory=lambda: {"default": {}})
     """Variant name -> settings passed to the trial in ``params``."""
     description: str = ""
+
+
+class TrialsFailed(RuntimeError):
+    """Some trials of an experiment failed; the others finished. Running the same experiment
+    with the same storage again resumes the failed ones from what they saved."""
+
+    def __init__(self, name: str, failures: dict[str, str], root: Path):
+        self.failures = failures
+        lines = [f"{len(failures)} trial(s) of {name} failed:"]
+        lines += [f"  {trial}: {error}" for trial, error in failures.items()]
+        lines.append(
+            f"their folders are under {root / 'trials'}; the same command resumes them from "
+            "their checkpoints (finished trials are kept)"
+        )
+        super().__init__("\n".join(lines))
+
+
+def _last_line(error: BaseException) -> str:
+    """An error's last non-empty line: a worker's error carries its whole traceback."""
+    lines = [line for line in str(error).splitlines() if line.strip()]
+    return lines[-1].strip() if lines else type(error).__name__
 
 
 def load_experiments(path: str | os.PathLike) -> dict[str, Experiment]:
@@ -168,7 +191,11 @@ def run_experiment(
             run_config=tune.RunConfig(name="tune", storage_path=str(root), verbose=1),
         )
     results = tuner.fit()
-    errors = [r.error for r in results if r.error is not None]
-    if errors:
-        raise RuntimeError(f"{len(errors)} trial(s) of {name} failed; first: {errors[0]}")
+    failures = {
+        trial_name(r.config["variant"], int(r.config["seed"])): _last_line(r.error)
+        for r in results
+        if r.error is not None
+    }
+    if failures:
+        raise TrialsFailed(name, failures, root)
     return root
