@@ -114,18 +114,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--first-step", type=int, default=0, help="episodes ending after it")
     parser.add_argument("--pool", action="store_true", help="one table over all the runs")
     args = parser.parse_args(argv)
-    if args.pool:
-        paths = [ends_file(run) for run in args.runs]
-        print("\n" + "\n".join(map(str, paths)) + "\n")
+    paths = [ends_file(run) for run in args.runs]
+    for group in [paths] if args.pool else [[path] for path in paths]:
+        print("\n" + "\n".join(map(str, group)) + "\n")
         # each run's env_steps count from its own start, so --first-step applies to each
-        rows = [row for path in paths for row in read_ends(path)]
+        rows = [row for path in group for row in read_ends(path)]
         print(markdown(pose_bins(rows, args.bins, args.first_step, args.by, args.signed), args.by))
-        return
-    for run in args.runs:
-        path = ends_file(run)
-        print(f"\n{path}\n")
-        rows = pose_bins(read_ends(path), args.bins, args.first_step, args.by, args.signed)
-        print(markdown(rows, args.by))
 
 
 if __name__ == "__main__":

@@ -16,10 +16,9 @@ Ray runs the trials, ``cpus_per_trial`` CPUs each; with ``address`` they go to a
 cluster (``ray://host:10001`` or ``auto``). A re-run of the same experiment and storage path
 restores it: finished trials are kept, unfinished and failed ones continue (a trial that
 raised, or whose Ray worker died, fails the run with :class:`TrialsFailed`, which names them).
-Tune restores the trial set it
-started with, so a re-run that asks for other seeds or variants in the same storage is refused
-(``trial_set.json`` records the set); more seeds of a finished experiment go to a new storage
-path with ``first_seed`` past the old ones.
+Tune restores the trial set it started with, so a re-run that asks for other seeds or variants
+in the same storage is refused (``trial_set.json`` records the set); more seeds of a finished
+experiment go to a new storage path with ``first_seed`` past the old ones.
 """
 
 from __future__ import annotations
