@@ -11,7 +11,8 @@ episode ended before the time limit without reward: with the pipeline's
 ``terminate_on_success=False`` nothing else ends an episode early); and, where the run logged
 them, the critic's mean Q(s_0, a_0) beside the mean discounted return the episodes got. Where
 the run folder also has ``episode_ends.csv`` (the pipeline's record of how each episode ended),
-the safety stops are broken down by the env's reason (workspace, orientation, beside_socket).
+the safety stops are told by it (a stop on the time limit's last step included) and broken down
+by the env's reason (workspace, orientation, beside_socket).
 """
 
 from __future__ import annotations
@@ -71,7 +72,11 @@ def blocks(
     cut = finished == 0
     if np.isnan(finished[-1]):  # logged before that column existed: told by its length
         cut[-1] = length[-1] < time_limit
-    stopped = (length < time_limit) & ~rewarded & ~cut
+    if ended_by is None:
+        stopped = (length < time_limit) & ~rewarded & ~cut
+    else:  # the record also tells a stop on the time limit's own step from the time limit
+        recorded = np.array([e not in ("time_limit", "visual_reward", "budget") for e in ended_by])
+        stopped = recorded & ~rewarded & ~cut
     q = metrics.get("values/q_episode_start")
     ret = metrics.get("charts/discounted_return")
     rows = []

@@ -90,6 +90,20 @@ def test_safety_stops_broken_down_by_the_pipeline_record(tmp_path):
     assert training_blocks.read_ends(csv, 4) is None  # rows missing: a resumed run, not used
 
 
+def test_a_safety_stop_on_the_time_limits_step_is_a_stop_by_the_record(tmp_path):
+    csv = tmp_path / "agent" / "metrics.csv"
+    _write(csv, [(40, 0.0, 0.0, 0.5), (40, 0.0, 0.0, 0.4), (12, 1.0, 1.0, 0.4)])
+    ends = ["episode,steps,ended_by,inserted,depth_mm", "0,40,time_limit,0,-3.0",
+            "1,40,beside_socket,0,-9.0", "2,12,visual_reward,1,10.0"]  # fmt: skip
+    (tmp_path / "agent" / "episode_ends.csv").write_text("\n".join(ends) + "\n")
+    metrics = training_blocks.read_metrics(csv)
+    assert training_blocks.blocks(metrics, 100, 40)[0]["safety_stops"] == 0  # by length alone
+    ended_by = training_blocks.read_ends(csv, len(metrics["env_steps"]))
+    (row,) = training_blocks.blocks(metrics, 100, 40, ended_by)
+    assert row["safety_stops"] == 1
+    assert row["stops_by_reason"] == {"beside_socket": 1}
+
+
 def test_a_short_last_episode_that_finished_is_a_stop_where_the_run_logged_it(tmp_path):
     csv = tmp_path / "metrics.csv"
     _write(csv, [(40, 0.0, 0.0, 0.5), (10, 0.0, 0.0, 0.4)])
