@@ -44,7 +44,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pipeline import read_metrics  # noqa: E402
-from training_blocks import read_ends  # noqa: E402
+from training_blocks import CUT_BY_BUDGET, read_ends  # noqa: E402
 
 from edriad_agent.experiments import trial_variant  # noqa: E402
 from edriad_agent.metrics import SuccessTracker  # noqa: E402
@@ -72,7 +72,7 @@ def final_success_rate(metrics: dict[str, np.ndarray], metrics_path: Path) -> fl
     finished = metrics.get("charts/episode_finished", np.full(n, np.nan)).copy()
     if np.isnan(finished[-1]):
         ended_by = read_ends(metrics_path, n)
-        finished[-1] = float(ended_by is None or ended_by[-1] != "budget")
+        finished[-1] = float(ended_by is None or ended_by[-1] != CUT_BY_BUDGET)
     tracker = SuccessTracker(500)
     for steps, success, done in zip(
         metrics["env_steps"], metrics["charts/episode_success"], finished, strict=True

@@ -30,6 +30,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pipeline import read_metrics  # noqa: E402
 from training_audit import run_file  # noqa: E402
 
+#: ``read_ends``' mark for the episode the step budget cut (no row of its own).
+CUT_BY_BUDGET = "budget"
+#: Ways an episode ends (``episode_ends.csv``'s ``ended_by``) that are not safety stops.
+NOT_SAFETY_STOPS = ("time_limit", "visual_reward", CUT_BY_BUDGET)
+
 HEADER = (
     "| env steps | episodes | inserted | rewarded | of those inserted | safety stops "
     "| mean Q(s0, a0) | mean discounted return |\n|---|---|---|---|---|---|---|---|"
@@ -54,7 +59,7 @@ def read_ends(metrics_path: Path, episodes: int) -> list[str] | None:
     if len(ended_by) not in (episodes, episodes - 1):
         print(f"{path}: {len(ended_by)} rows for {episodes} episodes (a resumed run?): not used")
         return None
-    return ended_by + ["budget"] * (episodes - len(ended_by))
+    return ended_by + [CUT_BY_BUDGET] * (episodes - len(ended_by))
 
 
 def blocks(
@@ -75,7 +80,7 @@ def blocks(
     if ended_by is None:
         stopped = (length < time_limit) & ~rewarded & ~cut
     else:  # the record also tells a stop on the time limit's own step from the time limit
-        recorded = np.array([e not in ("time_limit", "visual_reward", "budget") for e in ended_by])
+        recorded = np.array([e not in NOT_SAFETY_STOPS for e in ended_by])
         stopped = recorded & ~rewarded & ~cut
     q = metrics.get("values/q_episode_start")
     ret = metrics.get("charts/discounted_return")
